@@ -1,0 +1,81 @@
+"""The ``mjosc`` command.
+
+Each subcommand lives in ``mjosc/commands/<name>.py`` and provides
+``add_arguments(parser)`` and ``main(args) -> int``.  Only the chosen
+subcommand's module is imported, so ``mjosc simulate`` never pays for MuJoCo.
+
+Bad input raises :class:`mjosc.errors.MjoscError` (or argparse rejects it);
+either way the process prints one line on stderr and exits with code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import importlib
+import sys
+
+from mjosc.errors import MjoscError
+
+# name -> one-line description (the module is mjosc.commands.<name>)
+COMMANDS = {
+    "demo": "render the MuJoCo-vs-kinematic comparison video of the rolling disk and print its metrics",
+    "simulate": "simulate the ideal kinematic model under the oscillating feedback",
+    "paper": "write the paper's simulation figures and the decay table",
+    "run": "run a MuJoCo robot in closed loop against its kinematic twin and print the metrics",
+    "render": "render a MuJoCo run with the kinematic twin's ghost and both paths to MP4 or GIF",
+    "compare": "compare controllers on the same seeded starts in a Gymnasium environment",
+}
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line on stderr and exit code 2."""
+
+    def error(self, message):  # noqa: D401 - argparse API
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _available_commands():
+    """Subcommands whose module is present (an unfinished one is not offered)."""
+    return {
+        name: text
+        for name, text in COMMANDS.items()
+        if importlib.util.find_spec(f"mjosc.commands.{name}") is not None
+    }
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    parser = _OneLineParser(
+        prog="mjosc",
+        description="Exponential stabilization of nonholonomic systems by oscillating controls (A. Zuyev).",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_OneLineParser)
+    for name, text in _available_commands().items():
+        p = sub.add_parser(name, help=text, description=text)
+        if name == command:
+            module = importlib.import_module(f"mjosc.commands.{name}")
+            module.add_arguments(p)
+            p.set_defaults(_main=module.main)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    command = next((a for a in argv if not a.startswith("-")), None)
+    parser = build_parser(command)
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args._main(args) or 0)
+    except MjoscError as exc:
+        print(f"mjosc {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"mjosc {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

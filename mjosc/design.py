@@ -1,0 +1,348 @@
+"""Gains of the oscillating feedback: solutions (v, a, k) of eq. ``Sigma1``.
+
+For a state x and eps > 0, eq. ``Sigma1`` asks for v (m numbers), a and
+non-resonant integer frequencies k (one each per pair of S) such that one
+interval of the control eq. ``S1`` moves x to x - eps grad V(x) up to the
+Volterra remainder.
+
+General route (:func:`solve_gains`): the proof's reformulation
+eq. ``alg_sys_symbolic``, xi = Phi(x) - G_x(xi) with Phi = -A(x)^{-1} grad V and
+|k| = 1..n-m (eq. ``solutions``), iterated to a fixed point and then polished
+by Newton's method on eq. ``Sigma1`` itself in the smooth unknowns (v, a) with
+k fixed.  A solution is accepted only when eq. ``Sigma1``'s two sides agree to
+``tol``; otherwise :class:`~mjosc.errors.GainsError` is raised.
+
+Brockett integrator (:func:`brockett_gains`): the closed form of section
+``section_Brockett``, for any gradient:
+v = -(g1, g2), c = v1 x2 - v2 x1 + g3, k = sign c,
+a = v1 +/- sqrt(v1^2 + 2 pi |c| / eps); with V = gamma |x|^2/2 this is
+v = -gamma (x1, x2), k = sign x3, a = -gamma x1 +/- sqrt(gamma^2 x1^2 + 2 pi gamma |x3| / eps).
+
+Branches ("which root of the quadratic"): ``"+"`` takes a >= 0, ``"-"`` a <= 0,
+``"min"`` the root of smaller |a|.  "min" needs about 3x less control effort
+from (1, 1, 1) in sampled mode, but on the Brockett integrator it swaps roots
+when x1 changes sign, so under classical (continuously re-evaluated) feedback
+the amplitude jumps at x1 = 0 and the loop chatters.  Defaults:
+``"min"`` for sampled feedback, ``"+"`` for classical (see
+:class:`mjosc.feedback.OscillatingFeedback`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import optimize
+
+from mjosc.errors import GainsError, MjoscError
+from mjosc.lie import all_pairs, bracket_matrix, lie_bracket
+from mjosc.lyapunov import LyapunovFunction, as_lyapunov
+from mjosc.systems import DriftlessSystem, as_state
+
+BRANCHES = ("+", "-", "min")
+
+
+@dataclass
+class Gains:
+    """Coefficients of eq. ``S1`` on one interval.
+
+    v: (m,) constant part; a: (|S|,) amplitudes; k: (|S|,) integer frequencies;
+    S: 0-based pairs (j, l) in the order of a and k; residual: norm of the
+    difference of eq. ``Sigma1``'s two sides.  For batched Brockett gains the
+    arrays carry a leading batch axis.
+    """
+
+    v: np.ndarray
+    a: np.ndarray
+    k: np.ndarray
+    S: list
+    residual: float | np.ndarray = 0.0
+    x: np.ndarray | None = field(default=None, repr=False)
+    eps: float | None = None
+
+    def as_dict(self) -> dict:
+        return {
+            "v": np.asarray(self.v).tolist(),
+            "a": np.asarray(self.a).tolist(),
+            "k": np.asarray(self.k).tolist(),
+            "S": [list(p) for p in self.S],
+            "residual": np.asarray(self.residual).tolist(),
+        }
+
+
+def check_branch(branch: str) -> str:
+    if branch not in BRANCHES:
+        raise MjoscError(f"unknown branch {branch!r}; choose one of {', '.join(BRANCHES)}")
+    return branch
+
+
+def check_eps(eps) -> float:
+    try:
+        value = float(eps)
+    except (TypeError, ValueError):
+        raise MjoscError(f"eps must be a positive number, got {eps!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise MjoscError(f"eps must be a positive finite number, got {eps!r}")
+    return value
+
+
+def default_frequencies(count: int) -> np.ndarray:
+    """|k| = 1, 2, ..., |S|: the choice of eq. ``solutions``, non-resonant (eq. ``nonres``)."""
+    return np.arange(1, count + 1)
+
+
+def check_frequencies(frequencies, count: int) -> np.ndarray:
+    k = np.asarray(frequencies)
+    if k.shape != (count,):
+        raise MjoscError(f"frequencies must be {count} integers, one per pair of S, got {k.tolist()}")
+    if not np.all(np.isfinite(k.astype(float))) or not np.all(k == np.round(k)) or np.any(k == 0):
+        raise MjoscError(f"frequencies must be non-zero integers, got {k.tolist()}")
+    k = np.abs(k.astype(int))
+    if len(set(k.tolist())) != count:
+        raise MjoscError(f"frequencies must be non-resonant (all |k| distinct, eq. nonres), got {k.tolist()}")
+    return k
+
+
+# -- eq. Sigma1 -------------------------------------------------------------
+
+class _Geometry:
+    """Fields, Jacobians and brackets at one x, computed once per solve."""
+
+    def __init__(self, system: DriftlessSystem, x: np.ndarray, S):
+        self.m = system.m
+        self.S = list(S)
+        self.F = system.field_matrix(x)  # (n, m)
+        self.J = [system.jacobian(i, x) for i in range(system.m)]
+        self.pairs = all_pairs(system.m)
+        self.brackets = {p: lie_bracket(system, *p, x) for p in self.pairs}
+        # second[i][j] = (df_j/dx) f_i
+        self.second = np.einsum("jab,bi->ija", np.array(self.J), self.F)  # (m, m, n)
+        self.A = np.column_stack([self.F] + [self.brackets[p] for p in self.S])
+
+
+def sigma1_lhs(geometry: _Geometry, eps: float, v, a, k) -> np.ndarray:
+    """Left-hand side of eq. ``Sigma1`` for coefficients (v, a, k)."""
+    v = np.asarray(v, float)
+    a = np.asarray(a, float)
+    k = np.asarray(k, float)
+    out = geometry.F @ v
+    for s, pair in enumerate(geometry.S):
+        out = out + eps / (4 * np.pi) * a[s] ** 2 / k[s] * geometry.brackets[pair]
+    out = out + 0.5 * eps * np.einsum("i,j,ija->a", v, v, geometry.second)
+    # sum over (q, i) in S of a_qi / k_qi, for each second index i
+    ratio_by_second = np.zeros(geometry.m)
+    for s, (q, l) in enumerate(geometry.S):
+        ratio_by_second[l] += a[s] / k[s]
+    for i, j in geometry.pairs:
+        coeff = v[j] * ratio_by_second[i] - v[i] * ratio_by_second[j]
+        if coeff != 0.0:
+            out = out + eps / (2 * np.pi) * coeff * geometry.brackets[(i, j)]
+    return out
+
+
+def sigma1_residual(system: DriftlessSystem, x, eps: float, gains: Gains, V=None) -> float:
+    """|LHS(Sigma1) + grad V(x)| for given gains."""
+    x = as_state(x, system.n)
+    V = as_lyapunov(V, system.n)
+    geometry = _Geometry(system, x, gains.S)
+    return float(np.linalg.norm(sigma1_lhs(geometry, eps, gains.v, gains.a, gains.k) + V.gradient(x)))
+
+
+def _amplitudes_from_w(w, kbar, eps, signs):
+    """eq. ``solutions``: w = eps a^2 / (4 pi k) -> k = kbar sign w, a = sign * sqrt(4 pi kbar |w| / eps)."""
+    k = np.where(w >= 0, kbar, -kbar)
+    a = signs * np.sqrt(4 * np.pi * kbar * np.abs(w) / eps)
+    return a, k
+
+
+def _solve_one(geometry, grad, eps, kbar, signs, tol, max_iter=200):
+    """Fixed point of eq. ``alg_sys_symbolic`` for one choice of signs of a, then Newton on (v, a)."""
+    m = geometry.m
+    A = geometry.A
+    try:
+        lu = np.linalg.inv(A)
+    except np.linalg.LinAlgError:
+        return None
+    xi = -lu @ grad  # Phi(x)
+    for _ in range(max_iter):
+        v, w = xi[:m], xi[m:]
+        a, k = _amplitudes_from_w(w, kbar, eps, signs)
+        # The quadratic part of Sigma1 that is not the linear A [v; w] term.
+        nonlinear = sigma1_lhs(geometry, eps, v, a, k) - A @ xi
+        new = -lu @ (grad + nonlinear)
+        if not np.all(np.isfinite(new)):
+            return None
+        if np.linalg.norm(new - xi) <= 1e-15 * (1 + np.linalg.norm(xi)):
+            xi = new
+            break
+        xi = new
+    v, w = xi[:m], xi[m:]
+    a, k = _amplitudes_from_w(w, kbar, eps, signs)
+
+    def equations(z):
+        return sigma1_lhs(geometry, eps, z[:m], z[m:], k) + grad
+
+    z0 = np.concatenate([v, a])
+    best = z0
+    best_res = np.linalg.norm(equations(z0))
+    if best_res > tol:
+        for z_start in (z0, np.concatenate([v, a + 1e-6 * signs])):
+            sol = optimize.root(equations, z_start, method="hybr", options={"xtol": 1e-15})
+            res = np.linalg.norm(equations(sol.x))
+            if np.all(np.isfinite(sol.x)) and res < best_res:
+                best, best_res = sol.x, res
+            if best_res <= tol:
+                break
+    return best[:m], best[m:], k, best_res
+
+
+def solve_gains(
+    system: DriftlessSystem,
+    x,
+    eps: float,
+    V=None,
+    *,
+    S=None,
+    frequencies=None,
+    branch: str = "+",
+    tol: float = 1e-10,
+) -> Gains:
+    """Solve eq. ``Sigma1`` for (v, a, k) at x.
+
+    Parameters
+    ----------
+    system, x, eps:
+        The system, the state and the sampling interval (eps > 0).
+    V:
+        Lyapunov function (default |x|^2/2); see :func:`mjosc.lyapunov.as_lyapunov`.
+    S:
+        0-based pairs (j, l); default :func:`mjosc.lie.choose_brackets`.
+    frequencies:
+        |k| for each pair, distinct positive integers (default 1..|S|).
+    branch:
+        ``"+"`` (all a >= 0), ``"-"`` (all a <= 0) or ``"min"`` (smallest |a|
+        over all sign patterns, for |S| <= 4).
+    tol:
+        Largest accepted residual, relative to max(1, |grad V(x)|).
+
+    Raises GainsError (carrying x, eps and the residual reached) when no
+    solution is found.
+    """
+    from mjosc.lie import choose_brackets, validate_pairs
+
+    x = as_state(x, system.n)
+    eps = check_eps(eps)
+    check_branch(branch)
+    V = as_lyapunov(V, system.n)
+    S = validate_pairs(system, S) if S is not None else choose_brackets(system)
+    kbar = default_frequencies(len(S)) if frequencies is None else check_frequencies(frequencies, len(S))
+    grad = np.asarray(V.gradient(x), float)
+    scale = max(1.0, float(np.linalg.norm(grad)))
+    geometry = _Geometry(system, x, S)
+    if np.linalg.matrix_rank(geometry.A) < system.n:
+        raise GainsError(
+            f"A(x) is singular at x = {x.tolist()} with S = {S}: the rank condition fails there; "
+            "choose other pairs S or a state inside the domain",
+            x=x, eps=eps, residual=float("inf"),
+        )
+    if branch == "min" and len(S) <= 4:
+        patterns = [np.array(p, float) for p in itertools.product((1.0, -1.0), repeat=len(S))]
+    elif branch == "-":
+        patterns = [-np.ones(len(S))]
+    else:
+        patterns = [np.ones(len(S))]
+    found = []
+    best_res = np.inf
+    for signs in patterns:
+        result = _solve_one(geometry, grad, eps, kbar, signs, tol * scale)
+        if result is None:
+            continue
+        v, a, k, res = result
+        best_res = min(best_res, res)
+        if res <= tol * scale:
+            found.append((float(np.linalg.norm(a)), v, a, k, res))
+    if not found:
+        raise GainsError(
+            f"no solution of Sigma1 found at x = {x.tolist()}, eps = {eps:g} (best residual {best_res:.3g}); "
+            "try a smaller eps or a state closer to the origin",
+            x=x, eps=eps, residual=float(best_res),
+        )
+    _, v, a, k, res = min(found, key=lambda item: item[0])
+    return Gains(v=v, a=a, k=np.asarray(k, int), S=S, residual=float(res), x=x, eps=eps)
+
+
+# -- Brockett closed form ---------------------------------------------------
+
+def brockett_gains(x, eps: float, *, gamma: float = 1.0, branch: str = "+", V: LyapunovFunction | None = None) -> Gains:
+    """Closed-form gains for the Brockett integrator (section ``section_Brockett``).
+
+    x may be one state (3,) or a batch (B, 3); the returned arrays then carry
+    the batch axis: v (B, 2), a (B, 1), k (B, 1), residual (B,).  With ``V``
+    given, its gradient replaces gamma x.  At c = 0 (x3 = 0 for V = gamma|x|^2/2)
+    a = 0 and k = 1, as in the paper.
+    """
+    eps = check_eps(eps)
+    check_branch(branch)
+    x = np.asarray(x, dtype=float)
+    if x.shape[-1:] != (3,) or x.ndim > 2:
+        raise MjoscError(f"Brockett states have shape (3,) or (B, 3), got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise MjoscError(f"x must be finite, got {x.tolist()}")
+    if V is not None:
+        grad = np.asarray(V.gradient(x), float)
+    else:
+        gamma = float(gamma)
+        if not math.isfinite(gamma) or gamma <= 0:
+            raise MjoscError(f"gamma must be a positive finite number, got {gamma!r}")
+        grad = gamma * x
+    v1, v2 = -grad[..., 0], -grad[..., 1]
+    c = v1 * x[..., 1] - v2 * x[..., 0] + grad[..., 2]
+    k = np.where(c < 0, -1, 1)
+    root = np.sqrt(v1**2 + 2 * np.pi * np.abs(c) / eps)
+    plus, minus = v1 + root, v1 - root
+    if branch == "+":
+        a = plus
+    elif branch == "-":
+        a = minus
+    else:
+        a = np.where(np.abs(plus) <= np.abs(minus), plus, minus)
+    a = np.where(c == 0, 0.0, a)
+    # residual of the x3 row of eq. Sigma1 (the x1, x2 rows hold exactly)
+    row3 = v1 * x[..., 1] - v2 * x[..., 0] - eps / (2 * np.pi * k) * a * (a - 2 * v1) + grad[..., 2]
+    v = np.stack([v1, v2], axis=-1)
+    return Gains(
+        v=v, a=a[..., None], k=k[..., None].astype(int), S=[(0, 1)],
+        residual=np.abs(row3) if x.ndim == 2 else float(abs(row3)), x=x, eps=eps,
+    )
+
+
+def brockett_steering(x_start, x_end, eps: float, *, k: int | None = None, branch: str = "+") -> Gains:
+    """Open-loop controls eq. ``controls`` taking x_start to x_end in exactly eps (the steering lemma).
+
+    v = (x_end - x_start)[:2] / eps and
+    a = v1 +/- sqrt((x1' - x1)^2 + 2 pi k D) / eps, D = x3 - x3' + x1' x2 - x1 x2'.
+    k defaults to sign D (1 when D = 0), which makes the square root real.
+    """
+    eps = check_eps(eps)
+    check_branch(branch)
+    x0 = as_state(x_start, 3, name="x_start")
+    x1 = as_state(x_end, 3, name="x_end")
+    d1 = x1[0] - x0[0]
+    D = x0[2] - x1[2] + x1[0] * x0[1] - x0[0] * x1[1]
+    if k is None:
+        k = -1 if D < 0 else 1
+    if int(k) != k or k == 0:
+        raise MjoscError(f"k must be a non-zero integer, got {k!r}")
+    k = int(k)
+    disc = d1**2 + 2 * np.pi * k * D
+    if disc < 0:
+        raise MjoscError(
+            f"with k = {k} the steering lemma's square root is of {disc:.6g} < 0; use k with the sign of D = {D:.6g}"
+        )
+    v = np.array([d1, x1[1] - x0[1]]) / eps
+    root = math.sqrt(disc) / eps
+    candidates = {"+": v[0] + root, "-": v[0] - root}
+    a = candidates[branch] if branch != "min" else min(candidates.values(), key=abs)
+    return Gains(v=v, a=np.array([a]), k=np.array([k]), S=[(0, 1)], residual=0.0, x=x0, eps=eps)

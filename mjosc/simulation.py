@@ -1,0 +1,307 @@
+"""Simulation of the closed loop on the ideal kinematic model.
+
+``simulate(system, feedback, x0, t_final, mode=...)`` returns a
+:class:`Trajectory`.
+
+- Sampled mode (pi_eps-solutions): the gains are computed at t_j = j eps from
+  x(t_j) and held over the interval; the control jumps at interval ends.  For
+  the Brockett integrator the propagation is exact and closed form
+  (:func:`brockett_propagate`; its end point is eq. ``x_representation``) and
+  batched over many initial states.  Other systems are integrated interval by
+  interval with DOP853.
+- Classical mode: u = u(t, x(t)) with the gains re-evaluated continuously,
+  integrated by an adaptive solver (``method``, ``rtol``, ``atol``, ``max_step``
+  are the user's to set) with dense output.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from mjosc.design import Gains, brockett_gains
+from mjosc.errors import MjoscError
+from mjosc.feedback import OscillatingFeedback, check_mode, control_from_gains
+
+
+def brockett_propagate(x_start, gains: Gains, eps: float, s):
+    """Exact Brockett state at offsets s (0 <= s <= eps) from an interval start.
+
+    x_start (..., 3) is the state at the interval start t_j = j eps, ``gains``
+    the (possibly batched) closed-loop or open-loop coefficients held over the
+    interval.  Because every k is an integer the phase of eq. ``S1`` restarts at
+    each t_j, so the path is the same elementary function on every interval.
+    Returns (..., 3) for scalar s and (..., T, 3) for s of shape (T,).
+    """
+    y = np.asarray(x_start, float)
+    scalar = np.ndim(s) == 0
+    s = np.atleast_1d(np.asarray(s, float))
+    v = np.asarray(gains.v, float)
+    a = np.asarray(gains.a, float)[..., 0:1]  # (..., 1) broadcasts over T
+    k = np.asarray(gains.k, float)[..., 0:1]
+    y1, y2, y3 = (y[..., i : i + 1] for i in range(3))
+    v1, v2 = v[..., 0:1], v[..., 1:2]
+    w = 2 * np.pi * k / eps
+    C, Sn = np.cos(w * s), np.sin(w * s)
+    x1 = y1 + v1 * s + a / w * Sn
+    x2 = y2 + v2 * s + a / w * (1 - C)
+    x3 = (
+        y3
+        + (v1 * y2 - v2 * y1) * s
+        + a * v1 / w * (s - Sn / w)
+        - a * v2 / w**2 * (1 - C)
+        + a / w * (y2 * Sn - y1 * (1 - C))
+        + a * v2 * (s * Sn / w + (C - 1) / w**2)
+        - a * v1 * (-s * C / w + Sn / w**2)
+        + a**2 / w * (Sn / w - s)
+    )
+    out = np.stack([x1, x2, x3], axis=-1)
+    return out[..., 0, :] if scalar else out
+
+
+@dataclass
+class Trajectory:
+    """A closed-loop run on the kinematic model.
+
+    t (T,); x (T, n) -- or (B, T, n) for a batch of initial states; u (T, m) or
+    (B, T, m); V (T,) or (B, T).  ``sample_t`` and ``sample_x`` hold the
+    sampling instants and states there (sampled mode).  :meth:`at` evaluates
+    the state at any times: exactly for the Brockett closed form, from the
+    solver's dense output otherwise.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    V: np.ndarray
+    mode: str
+    eps: float
+    method: str
+    sample_t: np.ndarray | None = None
+    sample_x: np.ndarray | None = None
+    gains: list = field(default_factory=list, repr=False)
+    _evaluate: object = field(default=None, repr=False)
+
+    @property
+    def norm(self) -> np.ndarray:
+        """|x(t)|, shape (T,) or (B, T)."""
+        return np.linalg.norm(self.x, axis=-1)
+
+    def at(self, times) -> np.ndarray:
+        """States at the given times (within [0, t_final]): (len, n) or (B, len, n)."""
+        times = np.atleast_1d(np.asarray(times, float))
+        if np.any(~np.isfinite(times)) or np.any(times < -1e-12) or np.any(times > self.t[-1] + 1e-9):
+            raise MjoscError(
+                f"report times must lie in [0, {self.t[-1]:g}], got {times.tolist()}"
+            )
+        return self._evaluate(np.clip(times, 0.0, self.t[-1]))
+
+
+def _interval_grid(t_final: float, eps: float, points_per_interval: int):
+    """Interval starts and per-interval output offsets covering [0, t_final]."""
+    count = max(1, math.ceil(t_final / eps - 1e-9))
+    starts = eps * np.arange(count)
+    lengths = np.minimum(eps, t_final - starts)
+    return starts, lengths
+
+
+def simulate(
+    system,
+    feedback: OscillatingFeedback,
+    x0,
+    t_final: float,
+    mode: str | None = None,
+    *,
+    method: str | None = None,
+    points_per_interval: int = 40,
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+    max_step: float | None = None,
+) -> Trajectory:
+    """Simulate x' = sum u_i f_i(x) under ``feedback`` from x0 over [0, t_final].
+
+    Parameters
+    ----------
+    system:
+        The DriftlessSystem (must be the feedback's).
+    feedback:
+        An :class:`OscillatingFeedback`.
+    x0:
+        Initial state (n,) or a batch (B, n).
+    t_final:
+        End time (> 0).
+    mode:
+        ``"sampled"`` or ``"classical"``; default: the feedback's mode.
+    method:
+        ``"exact"`` (Brockett closed form, sampled mode; the default there) or a
+        scipy ``solve_ivp`` method name (default ``"DOP853"``).
+    points_per_interval:
+        Output points per sampling interval (the grid of ``t``).
+    rtol, atol, max_step:
+        Solver tolerances; ``max_step`` defaults to eps / (8 max|k|) in
+        classical mode so that the oscillations are resolved.
+    """
+    if system is not feedback.system:
+        if (system.n, system.m, system.name) != (feedback.system.n, feedback.system.m, feedback.system.name):
+            raise MjoscError("the feedback was designed for another system; build it with this system")
+    mode = check_mode(mode if mode is not None else feedback.mode)
+    if mode != feedback.mode:
+        # The same design, evaluated the other way.
+        feedback = OscillatingFeedback(
+            feedback.system, feedback.eps, feedback.V, mode, branch=feedback.branch,
+            S=feedback.S, frequencies=feedback.frequencies, closed_form=feedback.closed_form,
+        )
+    eps = feedback.eps
+    try:
+        t_final = float(t_final)
+    except (TypeError, ValueError):
+        raise MjoscError(f"t_final must be a positive number, got {t_final!r}") from None
+    if not math.isfinite(t_final) or t_final <= 0:
+        raise MjoscError(f"t_final must be a positive finite number, got {t_final!r}")
+    if int(points_per_interval) < 2:
+        raise MjoscError(f"points_per_interval must be >= 2, got {points_per_interval!r}")
+    points_per_interval = int(points_per_interval)
+    x0 = np.asarray(x0, dtype=float)
+    batched = x0.ndim == 2
+    if x0.shape[-1] != system.n or x0.ndim not in (1, 2):
+        raise MjoscError(f"x0 must have shape ({system.n},) or (B, {system.n}), got {x0.shape}")
+    if not np.all(np.isfinite(x0)):
+        raise MjoscError(f"x0 must be finite, got {x0.tolist()}")
+    if method is None:
+        method = "exact" if (mode == "sampled" and feedback.closed_form) else "DOP853"
+    if method == "exact" and not (mode == "sampled" and feedback.closed_form):
+        raise MjoscError(
+            "method='exact' is the Brockett closed form in sampled mode; use a solve_ivp method such as 'DOP853'"
+        )
+    if method == "exact":
+        return _simulate_exact_brockett(feedback, x0, t_final, points_per_interval)
+    runs = [
+        _simulate_ode(system, feedback, x, t_final, mode, method, points_per_interval, rtol, atol, max_step)
+        for x in (x0 if batched else x0[None])
+    ]
+    if not batched:
+        return runs[0]
+    first = runs[0]
+    return Trajectory(
+        t=first.t,
+        x=np.stack([r.x for r in runs]),
+        u=np.stack([r.u for r in runs]),
+        V=np.stack([r.V for r in runs]),
+        mode=mode, eps=eps, method=method,
+        sample_t=first.sample_t,
+        sample_x=None if first.sample_x is None else np.stack([r.sample_x for r in runs]),
+        gains=[r.gains for r in runs],
+        _evaluate=lambda times: np.stack([r._evaluate(times) for r in runs]),
+    )
+
+
+def _simulate_exact_brockett(feedback, x0, t_final, points_per_interval):
+    eps = feedback.eps
+    starts, lengths = _interval_grid(t_final, eps, points_per_interval)
+    batched = x0.ndim == 2
+    x = x0 if batched else x0[None]
+    sample_x = [x]
+    gains_history = []
+    xs, us, ts = [], [], []
+    for j, (t0, length) in enumerate(zip(starts, lengths)):
+        gains = brockett_gains(x, eps, branch=feedback.branch, V=feedback.V)
+        offsets = np.linspace(0.0, length, points_per_interval)
+        # the last point of an interval is the first of the next: keep it once
+        keep = offsets if j == len(starts) - 1 else offsets[:-1]
+        ts.append(t0 + keep)
+        xs.append(brockett_propagate(x, gains, eps, keep))
+        us.append(control_from_gains(t0 + keep, gains, eps, 2))
+        x = brockett_propagate(x, gains, eps, length)
+        sample_x.append(x)
+        gains_history.append(gains)
+    sample_x = np.stack(sample_x, axis=1)  # (B, J + 1, 3)
+    t = np.concatenate(ts)
+    X = np.concatenate(xs, axis=1)
+    U = np.concatenate(us, axis=1)
+    V = feedback.V.value(X)
+
+    def evaluate(times):
+        j = np.clip(np.floor(times / eps + 1e-12).astype(int), 0, len(starts) - 1)
+        out = np.empty((x0.shape[0] if batched else 1, len(times), 3))
+        for idx in np.unique(j):
+            sel = j == idx
+            out[:, sel] = brockett_propagate(sample_x[:, idx], gains_history[idx], eps, times[sel] - starts[idx])
+        return out if batched else out[0]
+
+    sample_t = np.concatenate([starts, [t_final]])
+    if not batched:
+        X, U, V, sample_x = X[0], U[0], V[0], sample_x[0]
+    return Trajectory(
+        t=t, x=X, u=U, V=V, mode="sampled", eps=eps, method="exact",
+        sample_t=sample_t, sample_x=sample_x, gains=gains_history, _evaluate=evaluate,
+    )
+
+
+def _simulate_ode(system, feedback, x0, t_final, mode, method, points_per_interval, rtol, atol, max_step):
+    eps = feedback.eps
+    m = system.m
+    starts, lengths = _interval_grid(t_final, eps, points_per_interval)
+    if mode == "sampled":
+        state = x0.copy()
+        sample_x = [state]
+        gains_history, solutions = [], []
+        ts, xs, us = [], [], []
+        for j, (t0, length) in enumerate(zip(starts, lengths)):
+            gains = feedback.gains(state)
+
+            def rhs(t, y, gains=gains):
+                return system.rhs(y, control_from_gains(t, gains, eps, m))
+
+            sol = solve_ivp(
+                rhs, (t0, t0 + length), state, method=method, rtol=rtol, atol=atol, dense_output=True,
+                **({"max_step": max_step} if max_step else {}),
+            )
+            if not sol.success:
+                raise MjoscError(f"the solver failed on interval {j}: {sol.message}")
+            offsets = np.linspace(0.0, length, points_per_interval)
+            keep = offsets if j == len(starts) - 1 else offsets[:-1]
+            ts.append(t0 + keep)
+            xs.append(sol.sol(t0 + keep).T)
+            us.append(control_from_gains(t0 + keep, gains, eps, m))
+            state = sol.y[:, -1].copy()
+            sample_x.append(state)
+            gains_history.append(gains)
+            solutions.append(sol.sol)
+
+        def evaluate(times):
+            j = np.clip(np.floor(times / eps + 1e-12).astype(int), 0, len(starts) - 1)
+            out = np.empty((len(times), system.n))
+            for idx in np.unique(j):
+                sel = j == idx
+                out[sel] = solutions[idx](times[sel]).T
+            return out
+
+        t = np.concatenate(ts)
+        X = np.concatenate(xs)
+        return Trajectory(
+            t=t, x=X, u=np.concatenate(us), V=np.array([feedback.V.value(x) for x in X]),
+            mode=mode, eps=eps, method=method, sample_t=np.concatenate([starts, [t_final]]),
+            sample_x=np.array(sample_x), gains=gains_history, _evaluate=evaluate,
+        )
+
+    # classical: the gains follow the state continuously
+    kmax = max(1, int(np.max(np.abs(feedback.gains(x0).k))) if feedback.S else 1)
+    step = max_step if max_step else eps / (8 * kmax)
+
+    def rhs(t, y):
+        return system.rhs(y, feedback.control(t, y))
+
+    t_eval = np.unique(np.concatenate([np.linspace(0, t_final, len(starts) * (points_per_interval - 1) + 1)]))
+    sol = solve_ivp(rhs, (0.0, t_final), x0, method=method, rtol=rtol, atol=atol, max_step=step,
+                    dense_output=True, t_eval=t_eval)
+    if not sol.success:
+        raise MjoscError(f"the solver failed: {sol.message}")
+    X = sol.y.T
+    U = np.array([feedback.control(t, x) for t, x in zip(sol.t, X)])
+    return Trajectory(
+        t=sol.t, x=X, u=U, V=np.array([feedback.V.value(x) for x in X]), mode=mode, eps=eps, method=method,
+        _evaluate=lambda times: sol.sol(times).T,
+    )

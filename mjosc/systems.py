@@ -1,0 +1,263 @@
+"""Driftless control-affine systems x' = sum_i u_i f_i(x) (eq. ``Sigma``).
+
+A :class:`DriftlessSystem` carries its vector fields, optional analytic
+Jacobians (numerical central differences otherwise), named states and inputs
+and a ``params`` dict, in the manner of python-control.  Built-ins:
+
+- :func:`brockett` -- eq. ``Brockett3``;
+- :func:`unicycle` -- the kinematic unicycle in its original coordinates;
+- :func:`nonholonomic_integrator` -- the m-input nonholonomic integrator.
+"""
+
+from __future__ import annotations
+
+import inspect
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+
+from mjosc.errors import MjoscError
+
+Field = Callable[..., np.ndarray]
+
+
+def _accepts_params(func: Callable) -> bool:
+    """True when ``func`` takes a second positional argument (the params dict)."""
+    try:
+        sig = inspect.signature(func)
+    except (TypeError, ValueError):
+        return False
+    positional = [
+        p
+        for p in sig.parameters.values()
+        if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD) or p.kind == p.VAR_POSITIONAL
+    ]
+    return len(positional) >= 2 or any(p.kind == p.VAR_POSITIONAL for p in positional)
+
+
+def as_state(x, n: int, *, name: str = "x") -> np.ndarray:
+    """``x`` as a finite float array of shape (n,), or a clear MjoscError."""
+    arr = np.asarray(x, dtype=float)
+    if arr.shape != (n,):
+        raise MjoscError(f"{name} must have shape ({n},), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise MjoscError(f"{name} must be finite, got {arr.tolist()}")
+    return arr
+
+
+@dataclass
+class DriftlessSystem:
+    """x' = sum_i u_i f_i(x).
+
+    Parameters
+    ----------
+    fields:
+        Sequence of m callables ``f_i(x)`` or ``f_i(x, params)`` returning an
+        array of shape (n,).
+    n:
+        State dimension.  Inferred from ``state_names`` when omitted.
+    jacobians:
+        Optional sequence of m callables returning df_i/dx, shape (n, n).
+        Without them, Jacobians are central differences (about 1e-8 relative
+        accuracy or better for smooth fields).
+    state_names, input_names:
+        Names of states and inputs (defaults ``x1..xn`` and ``u1..um``).
+    params:
+        Parameters passed to fields that accept a second argument.
+    name:
+        A short name used in messages.
+    nilpotent:
+        Whether all brackets of order >= 2 vanish (the Volterra expansion of
+        eq. ``Volterra_epsilon`` is then exact).  Informational.
+    """
+
+    fields: Sequence[Field]
+    n: int | None = None
+    jacobians: Sequence[Callable[..., np.ndarray]] | None = None
+    state_names: Sequence[str] | None = None
+    input_names: Sequence[str] | None = None
+    params: dict = field(default_factory=dict)
+    name: str = "system"
+    nilpotent: bool = False
+
+    def __post_init__(self):
+        self.fields = list(self.fields)
+        if not self.fields:
+            raise MjoscError("a DriftlessSystem needs at least one vector field")
+        for i, f in enumerate(self.fields):
+            if not callable(f):
+                raise MjoscError(f"field {i} is not callable: {f!r}; pass functions x -> f_i(x)")
+        if self.n is None:
+            if self.state_names is None:
+                raise MjoscError("give the state dimension n=... (or state_names) to DriftlessSystem")
+            self.n = len(self.state_names)
+        self.n = int(self.n)
+        if self.state_names is None:
+            self.state_names = [f"x{i + 1}" for i in range(self.n)]
+        if self.input_names is None:
+            self.input_names = [f"u{i + 1}" for i in range(self.m)]
+        self.state_names = list(self.state_names)
+        self.input_names = list(self.input_names)
+        if len(self.state_names) != self.n:
+            raise MjoscError(f"{len(self.state_names)} state names for n = {self.n} states")
+        if len(self.input_names) != self.m:
+            raise MjoscError(f"{len(self.input_names)} input names for m = {self.m} inputs")
+        if self.jacobians is not None:
+            self.jacobians = list(self.jacobians)
+            if len(self.jacobians) != self.m:
+                raise MjoscError(f"{len(self.jacobians)} Jacobians for m = {self.m} fields")
+        self.params = dict(self.params)
+        self._field_takes_params = [_accepts_params(f) for f in self.fields]
+        self._jac_takes_params = [_accepts_params(j) for j in self.jacobians] if self.jacobians else None
+        # Check the fields' output shape once, at the origin.
+        probe = self.field(0, np.zeros(self.n))
+        if probe.shape != (self.n,):
+            raise MjoscError(f"field 0 returned shape {probe.shape}, expected ({self.n},)")
+
+    @property
+    def m(self) -> int:
+        return len(self.fields)
+
+    # -- fields ------------------------------------------------------------
+    def field(self, i: int, x: np.ndarray) -> np.ndarray:
+        """f_i(x) as a float array of shape (n,)."""
+        f = self.fields[i]
+        out = f(x, self.params) if self._field_takes_params[i] else f(x)
+        return np.asarray(out, dtype=float).reshape(-1)
+
+    def field_matrix(self, x) -> np.ndarray:
+        """(f_1(x), ..., f_m(x)) as an (n, m) matrix."""
+        x = np.asarray(x, dtype=float)
+        return np.column_stack([self.field(i, x) for i in range(self.m)])
+
+    def rhs(self, x, u) -> np.ndarray:
+        """x' = sum_i u_i f_i(x)."""
+        return self.field_matrix(x) @ np.asarray(u, dtype=float)
+
+    def jacobian(self, i: int, x) -> np.ndarray:
+        """df_i/dx at x, shape (n, n): analytic when given, else central differences."""
+        x = np.asarray(x, dtype=float)
+        if self.jacobians is not None:
+            jac = self.jacobians[i]
+            out = jac(x, self.params) if self._jac_takes_params[i] else jac(x)
+            return np.asarray(out, dtype=float).reshape(self.n, self.n)
+        # Central differences, step ~ cbrt(machine eps) scaled to |x_k|:
+        # truncation and rounding errors balance near 1e-10 relative.
+        jac = np.empty((self.n, self.n))
+        for k in range(self.n):
+            h = 6e-6 * max(1.0, abs(x[k]))
+            xp = x.copy()
+            xm = x.copy()
+            xp[k] += h
+            xm[k] -= h
+            jac[:, k] = (self.field(i, xp) - self.field(i, xm)) / (2.0 * h)
+        return jac
+
+    def __repr__(self) -> str:
+        return (
+            f"DriftlessSystem(name={self.name!r}, n={self.n}, m={self.m}, "
+            f"states={self.state_names}, inputs={self.input_names})"
+        )
+
+
+# -- built-in systems ------------------------------------------------------
+
+def brockett() -> DriftlessSystem:
+    """The Brockett integrator, eq. ``Brockett3``: x1' = u1, x2' = u2, x3' = u1 x2 - u2 x1."""
+
+    def f1(x):
+        return np.array([1.0, 0.0, x[1]])
+
+    def f2(x):
+        return np.array([0.0, 1.0, -x[0]])
+
+    def j1(x):
+        jac = np.zeros((3, 3))
+        jac[2, 1] = 1.0
+        return jac
+
+    def j2(x):
+        jac = np.zeros((3, 3))
+        jac[2, 0] = -1.0
+        return jac
+
+    return DriftlessSystem(
+        [f1, f2], n=3, jacobians=[j1, j2], state_names=["x1", "x2", "x3"],
+        input_names=["u1", "u2"], name="brockett", nilpotent=True,
+    )
+
+
+def unicycle() -> DriftlessSystem:
+    """Kinematic unicycle in original coordinates (x, y, theta).
+
+    u1 is the forward speed, u2 the turn rate:
+    x' = u1 cos theta, y' = u1 sin theta, theta' = u2.  Not nilpotent.
+    """
+
+    def f1(x):
+        return np.array([np.cos(x[2]), np.sin(x[2]), 0.0])
+
+    def f2(x):
+        return np.array([0.0, 0.0, 1.0])
+
+    def j1(x):
+        jac = np.zeros((3, 3))
+        jac[0, 2] = -np.sin(x[2])
+        jac[1, 2] = np.cos(x[2])
+        return jac
+
+    def j2(x):
+        return np.zeros((3, 3))
+
+    return DriftlessSystem(
+        [f1, f2], n=3, jacobians=[j1, j2], state_names=["x", "y", "theta"],
+        input_names=["v", "omega"], name="unicycle", nilpotent=False,
+    )
+
+
+def integrator_pairs(m: int) -> list[tuple[int, int]]:
+    """The pairs (i, j), i < j, 0-based, in the order of the states x_ij."""
+    return [(i, j) for i in range(m) for j in range(i + 1, m)]
+
+
+def nonholonomic_integrator(m: int) -> DriftlessSystem:
+    """The m-input nonholonomic integrator: x_i' = u_i, x_ij' = u_i x_j - u_j x_i (i < j).
+
+    n = m (m + 1) / 2; ``nonholonomic_integrator(2)`` is the Brockett integrator.
+    """
+    if int(m) != m or m < 2:
+        raise MjoscError(f"nonholonomic_integrator needs an integer m >= 2 inputs, got {m!r}")
+    m = int(m)
+    pairs = integrator_pairs(m)
+    n = m + len(pairs)
+
+    def make_field(k):
+        def f(x):
+            out = np.zeros(n)
+            out[k] = 1.0
+            for p, (i, j) in enumerate(pairs):
+                if i == k:
+                    out[m + p] += x[j]
+                if j == k:
+                    out[m + p] -= x[i]
+            return out
+
+        def jac(x):
+            out = np.zeros((n, n))
+            for p, (i, j) in enumerate(pairs):
+                if i == k:
+                    out[m + p, j] += 1.0
+                if j == k:
+                    out[m + p, i] -= 1.0
+            return out
+
+        return f, jac
+
+    made = [make_field(k) for k in range(m)]
+    states = [f"x{i + 1}" for i in range(m)] + [f"x{i + 1}{j + 1}" for i, j in pairs]
+    return DriftlessSystem(
+        [f for f, _ in made], n=n, jacobians=[j for _, j in made], state_names=states,
+        input_names=[f"u{i + 1}" for i in range(m)], name=f"integrator{m}", nilpotent=True,
+        params={"m": m},
+    )

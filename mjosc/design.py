@@ -150,36 +150,39 @@ def sigma1_residual(system: DriftlessSystem, x, eps: float, gains: Gains, V=None
     return float(np.linalg.norm(sigma1_lhs(geometry, eps, gains.v, gains.a, gains.k) + V.gradient(x)))
 
 
-def _amplitudes_from_w(w, kbar, eps, signs):
-    """eq. ``solutions``: w = eps a^2 / (4 pi k) -> k = kbar sign w, a = sign * sqrt(4 pi kbar |w| / eps)."""
-    k = np.where(w >= 0, kbar, -kbar)
+def _amplitudes_from_w(w, kbar, eps, signs, k_signs=None):
+    """eq. ``solutions``: w = eps a^2 / (4 pi k) -> k = kbar sign w, a = sign * sqrt(4 pi kbar |w| / eps).
+
+    With ``k_signs`` given the signs of k are held fixed instead of following w.
+    """
+    k = np.where(w >= 0, kbar, -kbar) if k_signs is None else kbar * k_signs
     a = signs * np.sqrt(4 * np.pi * kbar * np.abs(w) / eps)
     return a, k
 
 
-def _solve_one(geometry, grad, eps, kbar, signs, tol, max_iter=200):
+def _solve_one(geometry, grad, eps, kbar, signs, tol, k_signs=None, max_iter=200):
     """Fixed point of eq. ``alg_sys_symbolic`` for one choice of signs of a, then Newton on (v, a)."""
     m = geometry.m
     A = geometry.A
     try:
-        lu = np.linalg.inv(A)
+        inverse = np.linalg.inv(A)
     except np.linalg.LinAlgError:
         return None
-    xi = -lu @ grad  # Phi(x)
+    xi = -inverse @ grad  # Phi(x)
     for _ in range(max_iter):
         v, w = xi[:m], xi[m:]
-        a, k = _amplitudes_from_w(w, kbar, eps, signs)
+        a, k = _amplitudes_from_w(w, kbar, eps, signs, k_signs)
         # The quadratic part of Sigma1 that is not the linear A [v; w] term.
-        nonlinear = sigma1_lhs(geometry, eps, v, a, k) - A @ xi
-        new = -lu @ (grad + nonlinear)
+        nonlinear = sigma1_lhs(geometry, eps, v, a, k) - A @ np.concatenate([v, eps * a**2 / (4 * np.pi * k)])
+        new = -inverse @ (grad + nonlinear)
         if not np.all(np.isfinite(new)):
             return None
-        if np.linalg.norm(new - xi) <= 1e-15 * (1 + np.linalg.norm(xi)):
-            xi = new
-            break
+        converged = np.linalg.norm(new - xi) <= 1e-15 * (1 + np.linalg.norm(xi))
         xi = new
+        if converged:
+            break
     v, w = xi[:m], xi[m:]
-    a, k = _amplitudes_from_w(w, kbar, eps, signs)
+    a, k = _amplitudes_from_w(w, kbar, eps, signs, k_signs)
 
     def equations(z):
         return sigma1_lhs(geometry, eps, z[:m], z[m:], k) + grad
@@ -188,7 +191,7 @@ def _solve_one(geometry, grad, eps, kbar, signs, tol, max_iter=200):
     best = z0
     best_res = np.linalg.norm(equations(z0))
     if best_res > tol:
-        for z_start in (z0, np.concatenate([v, a + 1e-6 * signs])):
+        for z_start in (z0, np.concatenate([v, a + 1e-3 * signs])):
             sol = optimize.root(equations, z_start, method="hybr", options={"xtol": 1e-15})
             res = np.linalg.norm(equations(sol.x))
             if np.all(np.isfinite(sol.x)) and res < best_res:
@@ -255,14 +258,21 @@ def solve_gains(
         patterns = [np.ones(len(S))]
     found = []
     best_res = np.inf
+    # k's signs follow the fixed point first; when that fails for a pattern of
+    # a's signs, every sign pattern of k is tried (|S| <= 4).
+    k_patterns = [None]
+    if len(S) <= 4:
+        k_patterns += [np.array(p, float) for p in itertools.product((1.0, -1.0), repeat=len(S))]
     for signs in patterns:
-        result = _solve_one(geometry, grad, eps, kbar, signs, tol * scale)
-        if result is None:
-            continue
-        v, a, k, res = result
-        best_res = min(best_res, res)
-        if res <= tol * scale:
-            found.append((float(np.linalg.norm(a)), v, a, k, res))
+        for k_signs in k_patterns:
+            result = _solve_one(geometry, grad, eps, kbar, signs, tol * scale, k_signs)
+            if result is None:
+                continue
+            v, a, k, res = result
+            best_res = min(best_res, res)
+            if res <= tol * scale and (branch == "min" or np.all(signs * a >= -1e-12)):
+                found.append((float(np.linalg.norm(a)), v, a, k, res))
+                break
     if not found:
         raise GainsError(
             f"no solution of Sigma1 found at x = {x.tolist()}, eps = {eps:g} (best residual {best_res:.3g}); "

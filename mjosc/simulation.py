@@ -233,10 +233,10 @@ def _simulate_exact_brockett(feedback, x0, t_final, points_per_interval):
 
     sample_t = np.concatenate([starts, [t_final]])
     if not batched:
-        X, U, V, sample_x = X[0], U[0], V[0], sample_x[0]
+        X, U, V = X[0], U[0], V[0]
     return Trajectory(
         t=t, x=X, u=U, V=V, mode="sampled", eps=eps, method="exact",
-        sample_t=sample_t, sample_x=sample_x, gains=gains_history, _evaluate=evaluate,
+        sample_t=sample_t, sample_x=sample_x if batched else sample_x[0], gains=gains_history, _evaluate=evaluate,
     )
 
 

@@ -1,0 +1,28 @@
+"""Atomic file output: write beside the target, rename on success."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+
+@contextlib.contextmanager
+def atomic_path(target, *, suffix: str | None = None):
+    """Yield a temporary path beside ``target``; rename it onto ``target`` on success.
+
+    On any exception (or Ctrl-C) the temporary file is removed and ``target``
+    is left as it was, so a failed run never leaves a half-written file.
+    """
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix or target.suffix, dir=target.parent)
+    os.close(fd)
+    tmp = Path(tmp)
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    finally:
+        if tmp.exists():
+            tmp.unlink()

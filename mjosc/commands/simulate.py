@@ -1,0 +1,86 @@
+"""``mjosc simulate``: the oscillating feedback on the ideal kinematic model.
+
+Example::
+
+    mjosc simulate --system brockett --x0 1,1,1 --eps 1 --t-final 20 --mode classical \
+        --report-times 1,2,5,10 --json
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from mjosc.commands._parse import floats, positive
+from mjosc.design import BRANCHES
+from mjosc.errors import MjoscError
+from mjosc.feedback import MODES, OscillatingFeedback
+from mjosc.lyapunov import scaled
+from mjosc.simulation import simulate
+from mjosc.systems import brockett, nonholonomic_integrator, unicycle
+
+SYSTEMS = {
+    "brockett": brockett,
+    "unicycle": unicycle,
+    "integrator3": lambda: nonholonomic_integrator(3),
+}
+
+
+def add_arguments(parser):
+    parser.add_argument("--system", required=True, help=f"one of {', '.join(SYSTEMS)}")
+    parser.add_argument("--x0", required=True, help="initial state, comma-separated (n values)")
+    parser.add_argument("--eps", required=True, help="sampling interval eps > 0")
+    parser.add_argument("--t-final", required=True, help="end time > 0")
+    parser.add_argument("--mode", default="sampled", help="sampled (default) or classical")
+    parser.add_argument("--branch", default=None,
+                        help="root of Sigma1: min, + or - (default: min when sampled, + when classical)")
+    parser.add_argument("--gamma", default="1", help="Lyapunov scale: V = gamma |x|^2 / 2 (default 1)")
+    parser.add_argument("--report-times", default=None, help="comma-separated times to report (default: 0 and t_final)")
+    parser.add_argument("--rtol", default="1e-10", help="solver relative tolerance (ODE methods; default 1e-10)")
+    parser.add_argument("--atol", default="1e-12", help="solver absolute tolerance (ODE methods; default 1e-12)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _entry(t, x):
+    x = [float(v) for v in x]
+    return {"t": float(t), "x": x, "norm": float(np.linalg.norm(x))}
+
+
+def main(args) -> int:
+    if args.system not in SYSTEMS:
+        raise MjoscError(f"unknown system {args.system!r}; choose one of {', '.join(SYSTEMS)}")
+    if args.mode not in MODES:
+        raise MjoscError(f"unknown mode {args.mode!r}; choose one of {', '.join(MODES)}")
+    if args.branch is not None and args.branch not in BRANCHES:
+        raise MjoscError(f"unknown branch {args.branch!r}; choose one of {', '.join(BRANCHES)}")
+    system = SYSTEMS[args.system]()
+    x0 = floats(args.x0, name="--x0", length=system.n)
+    eps = positive(floats(args.eps, name="--eps", length=1)[0], name="--eps")
+    t_final = positive(floats(args.t_final, name="--t-final", length=1)[0], name="--t-final")
+    gamma = positive(floats(args.gamma, name="--gamma", length=1)[0], name="--gamma")
+    rtol = positive(floats(args.rtol, name="--rtol", length=1)[0], name="--rtol")
+    atol = positive(floats(args.atol, name="--atol", length=1)[0], name="--atol")
+    times = [0.0, t_final] if args.report_times is None else floats(args.report_times, name="--report-times")
+    for t in times:
+        if t < 0 or t > t_final:
+            raise MjoscError(f"--report-times must lie in [0, t_final = {t_final:g}], got {t:g}")
+    feedback = OscillatingFeedback(system, eps, scaled(gamma, system.n), args.mode, branch=args.branch)
+    trajectory = simulate(system, feedback, x0, t_final, rtol=rtol, atol=atol)
+    report = [_entry(t, x) for t, x in zip(times, trajectory.at(times))]
+    final = _entry(t_final, trajectory.at([t_final])[0])
+    if args.json:
+        print(json.dumps({
+            "system": args.system, "mode": args.mode, "eps": eps, "gamma": gamma,
+            "branch": feedback.branch, "method": trajectory.method, "x0": x0,
+            "report": report, "final": final,
+        }))
+        return 0
+    names = system.state_names
+    print(f"{args.system}, {args.mode} mode, eps = {eps:g}, branch {feedback.branch}, "
+          f"gamma = {gamma:g}, method {trajectory.method}")
+    header = f"{'t':>10}  " + "  ".join(f"{n:>13}" for n in names) + f"  {'|x|':>13}"
+    print(header)
+    for row in report:
+        print(f"{row['t']:>10.4g}  " + "  ".join(f"{v:>13.6e}" for v in row["x"]) + f"  {row['norm']:>13.6e}")
+    return 0

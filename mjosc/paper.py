@@ -1,0 +1,158 @@
+"""The paper's simulation section: figures and the decay table.
+
+Eps = 1, x(0) = (0, 0, 1) (Fig. ``fig:1``) and (1, 1, 1) (Fig. ``fig:2``),
+classical solutions (the paper's figures) and sampled pi_eps-solutions, for the
+Brockett integrator under the feedback eqs. ``u1_control``, ``u2_control``.
+Matplotlib is used through its object API on the Agg canvas (no display).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from mjosc._io import atomic_path
+from mjosc.feedback import OscillatingFeedback
+from mjosc.simulation import Trajectory, simulate
+from mjosc.systems import brockett
+
+PAPER_EPS = 1.0
+PAPER_STATES = {"fig1": (0.0, 0.0, 1.0), "fig2": (1.0, 1.0, 1.0)}
+TABLE_TIMES = (1.0, 2.0, 5.0, 10.0, 20.0)
+COLUMN_WIDTH_IN = 3.4
+STYLE = {
+    "font.size": 8, "axes.labelsize": 8, "axes.titlesize": 8, "legend.fontsize": 7,
+    "xtick.labelsize": 7, "ytick.labelsize": 7, "lines.linewidth": 1.1,
+}
+
+
+@dataclass
+class PaperRun:
+    figure: str
+    mode: str
+    x0: tuple
+    trajectory: Trajectory
+    norms: list  # |x(t)| at TABLE_TIMES
+    rate: float  # fitted exponential rate (1/s); inf when the state reaches 0
+
+
+def fitted_rate(t: np.ndarray, norm: np.ndarray, *, floor: float = 1e-12, t_min: float = 1.0) -> float:
+    """Least-squares slope of -log|x| against t over t >= t_min where |x| > floor.
+
+    inf when fewer than two such points remain (the state reached the origin).
+    """
+    keep = (t >= t_min) & (norm > floor)
+    if keep.sum() < 2:
+        return math.inf
+    slope = np.polyfit(t[keep], np.log(norm[keep]), 1)[0]
+    return float(-slope)
+
+
+def run_paper_simulations(t_final: float = 20.0, *, eps: float = PAPER_EPS) -> list[PaperRun]:
+    system = brockett()
+    runs = []
+    for mode in ("classical", "sampled"):
+        feedback = OscillatingFeedback(system, eps, mode=mode)
+        for figure, x0 in PAPER_STATES.items():
+            trajectory = simulate(system, feedback, x0, t_final)
+            norms = np.linalg.norm(trajectory.at(TABLE_TIMES), axis=1)
+            if mode == "sampled":
+                # the estimate eq. v_est_sampling is at the sampling instants
+                rate = fitted_rate(trajectory.sample_t, np.linalg.norm(trajectory.sample_x, axis=-1), t_min=0.0)
+            else:
+                rate = fitted_rate(trajectory.t, trajectory.norm)
+            runs.append(PaperRun(figure, mode, x0, trajectory, norms.tolist(), rate))
+    return runs
+
+
+def _save(fig: Figure, path: Path, dpi: int = 200) -> None:
+    FigureCanvasAgg(fig)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format="png", bbox_inches="tight")
+
+
+def plot_states(run: PaperRun, path: Path) -> None:
+    import matplotlib
+
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(COLUMN_WIDTH_IN, 2.3))
+        ax = fig.add_subplot()
+        tr = run.trajectory
+        for i, style in enumerate(("-", "--", ":")):
+            ax.plot(tr.t, tr.x[:, i], style, label=f"$x_{i + 1}$")
+        ax.set_xlabel("$t$")
+        ax.set_ylabel("state")
+        ax.set_title(f"{run.mode} solution, $x(0) = {tuple(int(v) for v in run.x0)}$, $\\varepsilon = 1$")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", ncol=3, frameon=False)
+        ax.set_xlim(0, tr.t[-1] if run.mode == "classical" else min(tr.t[-1], 5.0))
+        _save(fig, path)
+
+
+def plot_3d(run: PaperRun, path: Path) -> None:
+    import matplotlib
+
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(COLUMN_WIDTH_IN, 3.0))
+        ax = fig.add_subplot(projection="3d")
+        x = run.trajectory.x
+        ax.plot(x[:, 0], x[:, 1], x[:, 2], color="C0")
+        ax.scatter(*x[0], color="C3", s=12, label="$x(0)$")
+        ax.scatter(0, 0, 0, color="k", s=12, marker="x", label="origin")
+        ax.set_xlabel("$x_1$", labelpad=-2)
+        ax.set_ylabel("$x_2$", labelpad=-2)
+        ax.set_zlabel("$x_3$", labelpad=-2)
+        ax.set_title(f"{run.mode} solution, $x(0) = {tuple(int(v) for v in run.x0)}$")
+        ax.legend(loc="upper left", frameon=False)
+        _save(fig, path)
+
+
+def _rate_text(rate: float) -> str:
+    return "reaches 0 at t = eps" if math.isinf(rate) else f"{rate:.3f}"
+
+
+def write_table(runs: list[PaperRun], out: Path) -> tuple[Path, Path]:
+    header = ["mode", "x0"] + [f"|x({t:g})|" for t in TABLE_TIMES] + ["rate (1/s)"]
+    rows = [
+        [r.mode, ",".join(f"{v:g}" for v in r.x0)] + [f"{n:.3e}" for n in r.norms]
+        + ["inf" if math.isinf(r.rate) else f"{r.rate:.4f}"]
+        for r in runs
+    ]
+    csv_path, md_path = out / "paper_table.csv", out / "paper_table.md"
+    with atomic_path(csv_path) as tmp:
+        with open(tmp, "w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(header)
+            writer.writerows(rows)
+    lines = [
+        "| " + " | ".join(header) + " |",
+        "|" + "---|" * len(header),
+    ]
+    for r, row in zip(runs, rows):
+        lines.append("| " + " | ".join(row[:-1] + [_rate_text(r.rate)]) + " |")
+    with atomic_path(md_path) as tmp:
+        tmp.write_text("\n".join(lines) + "\n")
+    return csv_path, md_path
+
+
+def write_paper(out, *, t_final: float = 20.0) -> dict:
+    """Write the figures and the table into ``out``; return {name: path}."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = run_paper_simulations(t_final)
+    written = {}
+    for run in runs:
+        stem = f"{run.figure}_{run.mode}"
+        plot_states(run, out / f"{stem}_states.png")
+        plot_3d(run, out / f"{stem}_3d.png")
+        written[f"{stem}_states"] = out / f"{stem}_states.png"
+        written[f"{stem}_3d"] = out / f"{stem}_3d.png"
+    csv_path, md_path = write_table(runs, out)
+    written["table_csv"], written["table_md"] = csv_path, md_path
+    return written

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import sys
 
 from mjosc.errors import RenderBackendError
 
@@ -41,6 +42,8 @@ _INSTALL_HINT = (
 
 _DISABLED_VALUES = ("disable", "disabled", "off", "false", "0")
 
+_MUJOCO_IMPORTED_FIRST = False
+
 
 def _library_loads(backend: str) -> bool:
     for soname in _LIBRARIES.get(backend, ()):
@@ -61,7 +64,10 @@ def choose_default_backend() -> str | None:
     Must run before the first ``import mujoco``; returns the backend now in force
     (``None`` means MuJoCo's own default).
     """
+    global _MUJOCO_IMPORTED_FIRST
     if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+        # Too late for a mujoco that is already imported: it chose GLFW.
+        _MUJOCO_IMPORTED_FIRST = "mujoco" in sys.modules
         os.environ["MUJOCO_GL"] = "egl"
         # PyOpenGL reads its own variable; keep the two consistent.
         os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
@@ -101,6 +107,8 @@ def open_renderer(model, *, width: int, height: int, max_geom: int = 10000):
     import mujoco  # after choose_default_backend (mjosc/__init__.py) has run
 
     backend = os.environ.get("MUJOCO_GL") or "glfw (MuJoCo's default)"
+    if _MUJOCO_IMPORTED_FIRST:
+        backend = "glfw, because mujoco was imported before mjosc could choose egl: import mjosc first or export MUJOCO_GL=egl"
     try:
         return mujoco.Renderer(model, height=height, width=width, max_geom=max_geom)
     except ValueError:

@@ -1,0 +1,121 @@
+"""Side panel for comparison videos: |x(t)| in Brockett coordinates, log scale.
+
+The panel is drawn with matplotlib (Agg) exactly twice, once with empty axes and
+once with the whole curves; a video frame at time t is the empty image with the
+columns of the plot area left of t taken from the full image (the time axis is
+horizontal, so this reveals each curve up to t), plus a cursor line.  Per frame
+this is a numpy slice copy, so the panel costs next to nothing while the video
+plays.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjosc.errors import MjoscError
+
+MUJOCO_COLOR = (1.0, 0.45, 0.1)
+TWIN_COLOR = (0.15, 0.45, 1.0)
+CURSOR_COLOR = (0.35, 0.35, 0.35)
+
+# Values below this fraction of the largest one are drawn at the axis floor, so a
+# run that converges to round-off does not squash the interesting decades.
+_LOG_RANGE = 1e-9
+
+
+class BrockettNormPanel:
+    """Precomputed panel image of |x(t)| for MuJoCo and the kinematic twin.
+
+    Args:
+        t: (N,) increasing times.
+        norm_mujoco: (N,) |x(t)| of the MuJoCo run (Brockett coordinates).
+        norm_twin: (N,) |x(t)| of the kinematic twin.
+        width, height: panel size in pixels (>= 120 x 120).
+        title: text above the plot (default "|x(t)|, Brockett coordinates", or "|x(t)|"
+            in a panel narrower than 220 pixels).
+
+    ``image_at(t)`` returns the (height, width, 3) uint8 panel at time ``t``.
+    """
+
+    def __init__(self, t, norm_mujoco, norm_twin, *, width: int, height: int, title: str | None = None):
+        t = np.asarray(t, dtype=float)
+        norm_mujoco = np.asarray(norm_mujoco, dtype=float)
+        norm_twin = np.asarray(norm_twin, dtype=float)
+        if t.ndim != 1 or t.size < 2 or norm_mujoco.shape != t.shape or norm_twin.shape != t.shape:
+            raise MjoscError(
+                f"panel needs t, norm_mujoco and norm_twin of one shape (N,) with N >= 2, got "
+                f"{t.shape}, {norm_mujoco.shape}, {norm_twin.shape}"
+            )
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(norm_mujoco)) and np.all(np.isfinite(norm_twin))):
+            raise MjoscError("panel data contain NaN or inf; render a run that finished without a MuJoCo reset")
+        if width < 120 or height < 120:
+            raise MjoscError(f"panel of {width}x{height} pixels is too small to read; use at least 120x120")
+        self.width = int(width)
+        self.height = int(height)
+        if title is None:
+            title = "|x(t)|, Brockett coordinates" if self.width >= 220 else "|x(t)|"
+        self._t0 = float(t[0])
+        self._t1 = float(t[-1])
+        self._empty, self._full, (self._x0, self._x1, self._y0, self._y1) = self._draw(
+            t, norm_mujoco, norm_twin, title
+        )
+        self._frame = self._empty.copy()
+
+    def _draw(self, t, norm_mujoco, norm_twin, title):
+        from matplotlib.figure import Figure
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.ticker import LogLocator, NullFormatter
+
+        top = max(float(np.max(norm_mujoco)), float(np.max(norm_twin)), 1e-300)
+        positive = np.concatenate([norm_mujoco[norm_mujoco > 0], norm_twin[norm_twin > 0]])
+        floor = max(float(np.min(positive)) if positive.size else top * _LOG_RANGE, top * _LOG_RANGE)
+        dpi = 100.0
+        fig = Figure(figsize=(self.width / dpi, self.height / dpi), dpi=dpi, facecolor="white")
+        canvas = FigureCanvasAgg(fig)
+        # Margins in pixels (tick labels need the same room whatever the panel's size).
+        font = 7.0 if self.width >= 200 else 6.0
+        left, right, bottom, top_margin = 4.6 * font + 8, 8, 3.6 * font + 6, 3.0 * font + 6
+        ax = fig.add_axes((
+            left / self.width,
+            bottom / self.height,
+            1 - (left + right) / self.width,
+            1 - (bottom + top_margin) / self.height,
+        ))
+        ax.set_yscale("log")
+        # Label decades only: matplotlib labels minor ticks on short ranges, which crowds a small panel.
+        ax.yaxis.set_major_locator(LogLocator(base=10.0, numticks=max(3, int(self.height / (3 * font + 10)))))
+        ax.yaxis.set_minor_formatter(NullFormatter())
+        ax.set_xlim(self._t0, self._t1)
+        ax.set_ylim(floor / 2.0, top * 2.0)
+        ax.set_xlabel("t [s]", fontsize=font, labelpad=1)
+        ax.set_title(title, fontsize=font + 0.5, pad=3)
+        ax.tick_params(labelsize=font, pad=1.5)
+        ax.grid(True, which="major", linewidth=0.4, alpha=0.5)
+        line_mujoco, = ax.plot([], [], color=MUJOCO_COLOR, linewidth=1.4, label="MuJoCo")
+        line_twin, = ax.plot([], [], color=TWIN_COLOR, linewidth=1.4, linestyle="--", label="twin")
+        ax.legend(loc="upper right", fontsize=font, framealpha=0.9, handlelength=1.6, borderaxespad=0.3)
+        canvas.draw()
+        empty = np.asarray(canvas.buffer_rgba())[..., :3].copy()
+        line_mujoco.set_data(t, np.maximum(norm_mujoco, floor / 2.0))
+        line_twin.set_data(t, np.maximum(norm_twin, floor / 2.0))
+        canvas.draw()
+        full = np.asarray(canvas.buffer_rgba())[..., :3].copy()
+        # Plot area in pixel columns/rows (matplotlib's origin is bottom-left).
+        box = ax.get_window_extent()
+        x0, x1 = int(np.floor(box.x0)), int(np.ceil(box.x1))
+        y0, y1 = self.height - int(np.ceil(box.y1)), self.height - int(np.floor(box.y0))
+        return empty, full, (max(x0, 0), min(x1, self.width), max(y0, 0), min(y1, self.height))
+
+    def image_at(self, t: float) -> np.ndarray:
+        """The panel with the curves drawn up to time ``t`` and a cursor at ``t``."""
+        fraction = 0.0 if self._t1 <= self._t0 else (float(t) - self._t0) / (self._t1 - self._t0)
+        fraction = min(max(fraction, 0.0), 1.0)
+        column = self._x0 + int(round(fraction * (self._x1 - self._x0 - 1)))
+        frame = self._frame
+        np.copyto(frame, self._empty)
+        rows = slice(self._y0, self._y1)
+        frame[rows, self._x0:column + 1] = self._full[rows, self._x0:column + 1]
+        # The legend is drawn over the lines in both images, so it survives the copy.
+        cursor = frame[rows, column]
+        cursor[:] = (np.asarray(CURSOR_COLOR) * 255).astype(np.uint8)
+        return frame

@@ -1,0 +1,359 @@
+"""Rendering: real EGL frames of a small scene and of a recorded run, videos, atomic writes, errors.
+
+The stand-in robot below has exactly what the renderer uses of a robot (``model``
+with cameras "track" and "overview", ``set_pose``); its synthetic record has
+the fields of ``mjosc.physics.RunRecord``.  Tests on the real robots' runs are
+at the end.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from types import SimpleNamespace
+
+import mjosc  # first: it chooses MUJOCO_GL before mujoco's rendering is imported
+
+import imageio.v3 as iio
+import mujoco
+import numpy as np
+import pytest
+
+from mjosc import render
+from mjosc.errors import MjoscError
+from mjosc.plots import BrockettNormPanel
+
+SCENE = """
+<mujoco model="render test scene">
+  <visual><global offwidth="640" offheight="480"/></visual>
+  <asset>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.2 0.3 0.4" rgb2="0.1 0.2 0.3" width="300" height="300"/>
+    <material name="grid" texture="grid" texrepeat="4 4" texuniform="true" reflectance="0.2"/>
+  </asset>
+  <worldbody>
+    <light name="sun" pos="0 0 3" dir="0 0 -1" directional="true"/>
+    <geom name="floor" type="plane" size="0 0 0.05" material="grid"/>
+    <camera name="overview" pos="0.5 -2.5 3.0" xyaxes="1 0 0 0 0.77 0.64"/>
+    <body name="disk" pos="0 0 0.1">
+      <joint name="x" type="slide" axis="1 0 0"/>
+      <joint name="y" type="slide" axis="0 1 0"/>
+      <joint name="yaw" type="hinge" axis="0 0 1"/>
+      <camera name="track" mode="trackcom" pos="0 -1.2 1.0" xyaxes="1 0 0 0 0.64 0.77"/>
+      <geom name="wheel" type="cylinder" size="0.1 0.015" euler="90 0 0" rgba="0.8 0.8 0.8 1"/>
+      <geom name="marker" type="box" size="0.02 0.02 0.02" pos="0.08 0 0" rgba="0.9 0.1 0.1 1"/>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+SIZE = (320, 240)
+TRACE_MUJOCO = np.array([255, 115, 26])  # MUJOCO_PATH_RGBA in 8 bits (lines are emissive: exact colour)
+TRACE_TWIN = np.array([38, 115, 255])
+
+
+class StandInRobot:
+    """The renderer's view of a robot: a scene model and ``set_pose``."""
+
+    name = "stand-in"
+    preset = "ideal"
+
+    def __init__(self):
+        self.model = mujoco.MjModel.from_xml_string(SCENE)
+
+    def set_pose(self, data, pose, *, v=0.0, w=0.0):
+        data.qpos[:3] = pose
+        data.qvel[:] = 0.0
+        mujoco.mj_forward(self.model, data)
+
+
+def synthetic_run(robot, duration=1.0, hz=100.0):
+    """A record with RunRecord's fields: the robot drifts off its twin, both spiral in."""
+    t = np.arange(0.0, duration + 1e-9, 1.0 / hz)
+    theta = 0.5 + 1.5 * np.sin(2 * t)
+    x = 0.6 - 0.3 * t + 0.1 * np.cos(3 * t)
+    y = 0.4 - 0.3 * t + 0.1 * np.sin(3 * t)
+    pose = np.stack([x, y, theta], axis=1)
+    twin = pose + np.array([0.25, -0.2, 0.5]) * np.minimum(t, 1.0)[:, None]
+    data = mujoco.MjData(robot.model)
+    qpos = np.empty((len(t), robot.model.nq))
+    for i, p in enumerate(pose):
+        robot.set_pose(data, p)
+        qpos[i] = data.qpos
+    brockett = np.stack([theta, x, y], axis=1) * np.exp(-t)[:, None]
+    return SimpleNamespace(
+        robot=robot, preset="ideal", eps=0.5, mode="sampled", gamma=1.0, t=t, qpos=qpos, pose=pose,
+        twin_pose=twin, brockett=brockett, twin_brockett=brockett * np.exp(-t)[:, None],
+        start=pose[0], goal=np.zeros(3), metrics={},
+    )
+
+
+def orange_pixels(image):
+    """Pixels of the MuJoCo trace's hue (the floor is blue-grey, the robot grey and red)."""
+    image = image.astype(int)
+    return int(np.sum((image[..., 0] - image[..., 2] > 100) & (image[..., 1] > 60)))
+
+
+def blue_line_pixels(image):
+    """Pixels of the twin trace's saturated blue (the translucent ghost is paler)."""
+    image = image.astype(int)
+    return int(np.sum(image[..., 2] - image[..., 0] > 150))
+
+
+def colour_pixels(image, colour, tolerance=10):
+    return int(np.sum(np.all(np.abs(image.astype(int) - colour) <= tolerance, axis=-1)))
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return StandInRobot()
+
+
+@pytest.fixture(scope="module")
+def run(robot):
+    return synthetic_run(robot, duration=1.0)
+
+
+@pytest.fixture(scope="module")
+def frames(robot, run):
+    """The same instant rendered with and without each overlay (one renderer for all)."""
+    i = 80
+    with render.RunRenderer(robot, size=SIZE, camera="track") as renderer:
+        bare = renderer.frame(run.qpos[i])
+        ghost = renderer.frame(run.qpos[i], twin_pose=run.twin_pose[i])
+        traces = renderer.frame(run.qpos[i], path_mujoco=run.pose[: i + 1], path_twin=run.twin_pose[: i + 1])
+        goal_view = render.RunRenderer(robot, size=SIZE, camera="overview")
+        with goal_view:
+            overview_bare = goal_view.frame(run.qpos[i])
+            overview_goal = goal_view.frame(run.qpos[i], goal=run.goal)
+    return SimpleNamespace(bare=bare, ghost=ghost, traces=traces, overview_bare=overview_bare,
+                           overview_goal=overview_goal)
+
+
+# -- frames --------------------------------------------------------------------
+
+def test_frame_shape_and_not_blank(frames):
+    assert frames.bare.shape == (SIZE[1], SIZE[0], 3) and frames.bare.dtype == np.uint8
+    # A lit floor, a robot: many distinct colours, not one flat fill.
+    assert len(np.unique(frames.bare.reshape(-1, 3), axis=0)) > 50
+    assert frames.bare.std() > 10
+
+
+def test_ghost_changes_pixels_translucent_blue(frames):
+    changed = np.any(frames.ghost != frames.bare, axis=-1)
+    assert changed.sum() > 200
+    before = frames.bare[changed].astype(float).mean(axis=0)
+    after = frames.ghost[changed].astype(float).mean(axis=0)
+    # Blended towards the ghost's blue, but translucent: not the pure ghost colour.
+    assert after[2] - after[0] > before[2] - before[0] + 20
+    assert after[2] < 250
+
+
+def test_traces_present_in_their_colours(frames):
+    assert colour_pixels(frames.bare, TRACE_MUJOCO) == 0
+    assert colour_pixels(frames.bare, TRACE_TWIN) == 0
+    assert colour_pixels(frames.traces, TRACE_MUJOCO, tolerance=0) > 40
+    assert colour_pixels(frames.traces, TRACE_TWIN, tolerance=0) > 40
+
+
+def test_goal_marked(frames):
+    changed = np.any(frames.overview_goal != frames.overview_bare, axis=-1)
+    assert changed.sum() > 30
+    goal_pixels = frames.overview_goal[changed].astype(float).mean(axis=0)
+    assert goal_pixels[1] > goal_pixels[0] + 40 and goal_pixels[1] > goal_pixels[2] + 40  # green
+
+
+def test_renderer_leaves_model_settings_unchanged(robot):
+    visual = robot.model.vis
+    before = (visual.global_.offwidth, visual.global_.offheight, visual.quality.offsamples)
+    with render.RunRenderer(robot, size=(800, 600), quality="fast") as renderer:
+        assert renderer.frame(np.zeros(robot.model.nq)).shape == (600, 800, 3)
+    assert (visual.global_.offwidth, visual.global_.offheight, visual.quality.offsamples) == before
+
+
+def test_closed_renderer_refuses(robot):
+    renderer = render.RunRenderer(robot, size=SIZE)
+    renderer.close()
+    renderer.close()  # idempotent
+    with pytest.raises(MjoscError, match="closed"):
+        renderer.frame(np.zeros(robot.model.nq))
+
+
+# -- videos --------------------------------------------------------------------
+
+@pytest.mark.parametrize("suffix", [".mp4", ".gif"])
+def test_video_decodes_with_right_frames(tmp_path, run, suffix):
+    out = render.render_run(run, tmp_path / f"run{suffix}", fps=10, size=SIZE, quiet=True)
+    assert out == tmp_path / f"run{suffix}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"run{suffix}"]  # no temporary left beside it
+    video = iio.imread(out, index=None)
+    # 1 s at 10 fps: frames at 0, 0.1, ..., 1.0.
+    assert video.shape[0] == 11
+    assert video.shape[1:] == (SIZE[1], SIZE[0], 3)
+    for frame in video:
+        assert frame.std() > 10
+    # H.264's chroma subsampling and the GIF palette blur thin lines' colours: count hues, not exact values.
+    view = video[-1][:, : SIZE[0] - render.panel_width_for(SIZE[0])]
+    assert orange_pixels(view) > 20
+    assert blue_line_pixels(view) > 10
+    assert orange_pixels(video[0][:, : view.shape[1]]) < orange_pixels(view)  # the trail grows
+    # The side panel reveals the curves as time goes on.
+    panel_first = video[0][:, view.shape[1]:]
+    panel_last = video[-1][:, view.shape[1]:]
+    assert orange_pixels(panel_last) > orange_pixels(panel_first) + 20
+
+
+def test_video_without_panel_is_all_scene(tmp_path, run):
+    out = render.render_run(run, tmp_path / "bare.mp4", fps=5, size=SIZE, panel=False, ghost=False, traces=False,
+                            quiet=True)
+    video = iio.imread(out, index=None)
+    assert video.shape == (6, SIZE[1], SIZE[0], 3)
+    assert orange_pixels(video[-1]) == 0 and blue_line_pixels(video[-1]) == 0
+
+
+def test_atomic_write_on_failure(tmp_path, run, monkeypatch):
+    target = tmp_path / "video.mp4"
+    target.write_bytes(b"the previous video")
+    original = render.RunRenderer.frame
+    calls = []
+
+    def failing_frame(self, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == 4:
+            raise KeyboardInterrupt  # as if the user pressed Ctrl-C mid-render
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(render.RunRenderer, "frame", failing_frame)
+    with pytest.raises(KeyboardInterrupt):
+        render.render_run(run, target, fps=10, size=SIZE, quiet=True)
+    assert len(calls) == 4
+    assert target.read_bytes() == b"the previous video"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["video.mp4"]
+    target.unlink()
+    with pytest.raises(KeyboardInterrupt):
+        calls.clear()
+        render.render_run(run, target, fps=10, size=SIZE, quiet=True)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_written_video_has_ordinary_permissions(tmp_path, run):
+    out = render.render_run(run, tmp_path / "perm.gif", fps=4, size=SIZE, quiet=True)
+    umask = os.umask(0)
+    os.umask(umask)
+    assert out.stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+# -- bad input -----------------------------------------------------------------
+
+@pytest.mark.parametrize(
+    "kwargs, words",
+    [
+        (dict(size=(0, 480)), "size"),
+        (dict(size=(640.5, 480)), "size"),
+        (dict(size="640x480"), "size"),
+        (dict(size=(641, 480)), "even"),
+        (dict(camera="sky"), "'sky'"),
+        (dict(quality="ultra"), "'ultra'"),
+        (dict(fps=0), "fps"),
+        (dict(size=(200, 100)), "panel"),
+    ],
+)
+def test_bad_options_raise_clear_errors(tmp_path, run, kwargs, words):
+    with pytest.raises(MjoscError, match=words):
+        render.render_run(run, tmp_path / "bad.mp4", quiet=True, **kwargs)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("name", ["video.avi", "video", "video.mp4.part"])
+def test_bad_suffix_names_the_formats(tmp_path, run, name):
+    with pytest.raises(MjoscError, match=r"\.mp4 or \.gif"):
+        render.render_run(run, tmp_path / name, quiet=True)
+
+
+def test_missing_folder(tmp_path, run):
+    with pytest.raises(MjoscError, match="does not exist"):
+        render.render_run(run, tmp_path / "no" / "video.mp4", quiet=True)
+
+
+def test_camera_error_lists_cameras(robot):
+    with pytest.raises(MjoscError, match="overview, track|track, overview"):
+        render.RunRenderer(robot, camera="top")
+
+
+def test_bad_run_arrays(tmp_path, run):
+    broken = SimpleNamespace(**vars(run))
+    broken.pose = run.pose.copy()
+    broken.pose[5, 0] = np.nan
+    with pytest.raises(MjoscError, match="run.pose contains NaN"):
+        render.render_run(broken, tmp_path / "nan.mp4", quiet=True)
+    broken.pose = run.pose[:-1]
+    with pytest.raises(MjoscError, match=r"run.pose has shape"):
+        render.render_run(broken, tmp_path / "short.mp4", quiet=True)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("text, expected", [("640x480", (640, 480)), ("320X240", (320, 240))])
+def test_parse_size(text, expected):
+    assert render.parse_size(text) == expected
+
+
+@pytest.mark.parametrize("text", ["640", "640x", "axb", "-640x480", "640x480x3", "10x10"])
+def test_parse_size_rejects(text):
+    with pytest.raises(MjoscError, match="size"):
+        render.parse_size(text)
+
+
+# -- helpers -------------------------------------------------------------------
+
+def test_frame_times():
+    np.testing.assert_array_equal(render.frame_times(1.0, 10), np.arange(11) / 10)
+    assert len(render.frame_times(10.0, 30)) == 301
+    assert len(render.frame_times(0.0, 30)) == 1
+
+
+def test_decimate_path_even_in_arc_length():
+    s = np.linspace(0.0, 1.0, 5001) ** 3  # slow start, fast end: uneven in time
+    path = np.stack([s, np.zeros_like(s)], axis=1)
+    keep = render.decimate_path(path, 50)
+    assert keep[0] == 0 and keep[-1] == 5000
+    assert len(keep) <= 52
+    gaps = np.diff(path[keep, 0])
+    assert gaps.max() < 2.5 / 50
+    assert np.all(np.diff(keep) > 0)
+    np.testing.assert_array_equal(render.decimate_path(path[:10], 50), np.arange(10))
+
+
+def test_panel_reveals_curves_with_time():
+    t = np.linspace(0.0, 10.0, 201)
+    panel = BrockettNormPanel(t, np.exp(-t), np.exp(-2 * t), width=240, height=240)
+    start = panel.image_at(0.0).copy()
+    middle = panel.image_at(5.0).copy()
+    end = panel.image_at(10.0).copy()
+    assert start.shape == (240, 240, 3)
+    orange = [colour_pixels(img, TRACE_MUJOCO, 40) for img in (start, middle, end)]
+    assert orange[0] < orange[1] < orange[2]
+    with pytest.raises(MjoscError, match="NaN"):
+        BrockettNormPanel(t, np.full_like(t, np.nan), t, width=240, height=240)
+
+
+# -- OpenGL backend ------------------------------------------------------------
+
+def test_unusable_backend_gives_one_clear_error():
+    """With an unknown MUJOCO_GL, mujoco still imports and rendering says what to do."""
+    code = (
+        "import mjosc, mujoco\n"
+        "from mjosc import _gl\n"
+        "m = mujoco.MjModel.from_xml_string('<mujoco/>')\n"
+        "try:\n"
+        "    _gl.open_renderer(m, width=64, height=48)\n"
+        "except mjosc.errors.RenderBackendError as e:\n"
+        "    print(e)\n"
+    )
+    env = dict(os.environ, MUJOCO_GL="vulkan")
+    env.pop("MJOSC_GL_PROBLEM", None)
+    result = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    message = result.stdout.strip()
+    assert "MUJOCO_GL=vulkan" in message
+    for word in ("egl", "osmesa", "glfw", "libegl1", "libosmesa6"):
+        assert word in message

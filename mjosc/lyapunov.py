@@ -45,7 +45,7 @@ def quadratic(P) -> LyapunovFunction:
     P = P.copy()
     P.setflags(write=False)
     return LyapunovFunction(
-        value=lambda x: 0.5 * np.einsum("...i,ij,...j->...", np.asarray(x, float), P, np.asarray(x, float)),
+        value=lambda x: 0.5 * np.sum((np.asarray(x, float) @ P) * x, axis=-1),
         gradient=lambda x: np.asarray(x, float) @ P,
         hessian=lambda x: P,
         name="x'Px/2",

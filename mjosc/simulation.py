@@ -33,7 +33,14 @@ def brockett_propagate(x_start, gains: Gains, eps: float, s):
     x_start (..., 3) is the state at the interval start t_j = j eps, ``gains``
     the (possibly batched) closed-loop or open-loop coefficients held over the
     interval.  Because every k is an integer the phase of eq. ``S1`` restarts at
-    each t_j, so the path is the same elementary function on every interval.
+    each t_j, so the path is the same elementary function on every interval:
+    with w = 2 pi k / eps, C = cos ws, Sn = sin ws and q = a / w,
+
+    x1 = y1 + v1 s + q Sn,   x2 = y2 + v2 s + q (1 - C),
+    x3 = y3 + (v1 y2 - v2 y1) s + q [v1 s (1 + C) + v2 s Sn + y2 Sn - y1 (1 - C)
+         - 2 (v1 Sn + v2 (1 - C)) / w + a (Sn / w - s)],
+
+    which at s = eps is eq. ``x_representation``.
     Returns (..., 3) for scalar s and (..., T, 3) for s of shape (T,).
     """
     y = np.asarray(x_start, float)
@@ -42,24 +49,23 @@ def brockett_propagate(x_start, gains: Gains, eps: float, s):
     v = np.asarray(gains.v, float)
     a = np.asarray(gains.a, float)[..., 0:1]  # (..., 1) broadcasts over T
     k = np.asarray(gains.k, float)[..., 0:1]
-    y1, y2, y3 = (y[..., i : i + 1] for i in range(3))
-    v1, v2 = v[..., 0:1], v[..., 1:2]
     w = 2 * np.pi * k / eps
-    C, Sn = np.cos(w * s), np.sin(w * s)
-    x1 = y1 + v1 * s + a / w * Sn
-    x2 = y2 + v2 * s + a / w * (1 - C)
-    x3 = (
-        y3
-        + (v1 * y2 - v2 * y1) * s
-        + a * v1 / w * (s - Sn / w)
-        - a * v2 / w**2 * (1 - C)
-        + a / w * (y2 * Sn - y1 * (1 - C))
-        + a * v2 * (s * Sn / w + (C - 1) / w**2)
-        - a * v1 * (-s * C / w + Sn / w**2)
-        + a**2 / w * (Sn / w - s)
-    )
-    out = np.stack([x1, x2, x3], axis=-1)
+    ws = w * s
+    out = _brockett_path(y[..., 0:1], y[..., 1:2], y[..., 2:3], v[..., 0:1], v[..., 1:2], a, w,
+                         np.cos(ws), np.sin(ws), s)
     return out[..., 0, :] if scalar else out
+
+
+def _brockett_path(y1, y2, y3, v1, v2, a, w, C, Sn, s):
+    q = a / w
+    one_minus_C = 1 - C
+    x1 = y1 + v1 * s + q * Sn
+    x2 = y2 + v2 * s + q * one_minus_C
+    x3 = y3 + (v1 * y2 - v2 * y1) * s + q * (
+        v1 * s * (1 + C) + v2 * s * Sn + y2 * Sn - y1 * one_minus_C
+        - 2 * (v1 * Sn + v2 * one_minus_C) / w + a * (Sn / w - s)
+    )
+    return np.stack([x1, x2, x3], axis=-1)
 
 
 @dataclass
@@ -206,15 +212,28 @@ def _simulate_exact_brockett(feedback, x0, t_final, points_per_interval):
     sample_x = [x]
     gains_history = []
     xs, us, ts = [], [], []
+    # cos and sin of 2 pi s / eps on the output offsets, shared by every full
+    # interval (|k| = 1 here; sign k only flips the sine).
+    full = np.linspace(0.0, eps, points_per_interval)
+    unit_cos, unit_sin = np.cos(2 * np.pi * full / eps), np.sin(2 * np.pi * full / eps)
     for j, (t0, length) in enumerate(zip(starts, lengths)):
         gains = brockett_gains(x, eps, branch=feedback.branch, V=feedback.V)
-        offsets = np.linspace(0.0, length, points_per_interval)
+        v, a, k = gains.v, gains.a, gains.k.astype(float)
+        w = 2 * np.pi * k / eps
+        if length == eps:
+            offsets, C, Sn = full, unit_cos, np.sign(k) * unit_sin
+        else:
+            offsets = np.linspace(0.0, length, points_per_interval)
+            C, Sn = np.cos(w * offsets), np.sin(w * offsets)
+        path = _brockett_path(x[:, 0:1], x[:, 1:2], x[:, 2:3], v[:, 0:1], v[:, 1:2], a, w, C, Sn, offsets)
         # the last point of an interval is the first of the next: keep it once
-        keep = offsets if j == len(starts) - 1 else offsets[:-1]
-        ts.append(t0 + keep)
-        xs.append(brockett_propagate(x, gains, eps, keep))
-        us.append(control_from_gains(t0 + keep, gains, eps, 2))
-        x = brockett_propagate(x, gains, eps, length)
+        last = j == len(starts) - 1
+        ts.append(t0 + (offsets if last else offsets[:-1]))
+        xs.append(path if last else path[:, :-1])
+        phase_cos, phase_sin = (C, Sn) if last else (C[..., :-1], Sn[..., :-1])
+        # eq. S1 on the same offsets (the phase restarts at t_j = j eps)
+        us.append(np.stack([v[:, 0:1] + a * phase_cos, v[:, 1:2] + a * phase_sin], axis=-1))
+        x = path[:, -1]
         sample_x.append(x)
         gains_history.append(gains)
     sample_x = np.stack(sample_x, axis=1)  # (B, J + 1, 3)

@@ -1,0 +1,142 @@
+"""Unicycle pose <-> Brockett coordinates: the exact map of DESIGN.md.
+
+A unicycle pose ``(x, y, th)`` with ``x' = v cos th, y' = v sin th, th' = w``,
+expressed in the goal frame, becomes the Brockett integrator state
+
+    x1 = th
+    x2 = x cos th + y sin th
+    x3 = 2 (x sin th - y cos th) - th (x cos th + y sin th)
+
+with inputs ``u1 = w``, ``u2 = v - (x sin th - y cos th) w``, so that
+``x1' = u1, x2' = u2, x3' = u1 x2 - u2 x1`` holds exactly.  The map is a global
+diffeomorphism for a continuous (unwrapped) heading: ``th`` must not jump by
+2 pi during a run, which is what :class:`HeadingUnwrapper` is for.
+
+All functions are vectorized over leading axes (the last axis holds the
+pose / state components) and accept anything ``numpy.asarray`` accepts.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mjosc.errors import MjoscError
+
+__all__ = [
+    "wrap_angle",
+    "to_goal_frame",
+    "from_goal_frame",
+    "pose_to_brockett",
+    "brockett_to_pose",
+    "unicycle_to_brockett_input",
+    "brockett_to_unicycle_input",
+    "HeadingUnwrapper",
+]
+
+
+def _triples(value, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0 or arr.shape[-1] != 3:
+        raise MjoscError(f"{name} must have 3 components (x, y, theta) on its last axis, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise MjoscError(f"{name} must be finite, got {arr.tolist()}")
+    return arr
+
+
+def wrap_angle(angle):
+    """Wrap angles into (-pi, pi]."""
+    a = np.asarray(angle, dtype=float)
+    wrapped = np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+    return wrapped if wrapped.ndim else float(wrapped)
+
+
+def to_goal_frame(pose, goal=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """World pose -> pose in the goal frame (heading difference not wrapped)."""
+    p = _triples(pose, "pose")
+    g = _triples(goal, "goal")
+    dx = p[..., 0] - g[..., 0]
+    dy = p[..., 1] - g[..., 1]
+    c, s = np.cos(g[..., 2]), np.sin(g[..., 2])
+    return np.stack([c * dx + s * dy, -s * dx + c * dy, p[..., 2] - g[..., 2]], axis=-1)
+
+
+def from_goal_frame(pose_in_goal_frame, goal=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Pose in the goal frame -> world pose (inverse of :func:`to_goal_frame`)."""
+    p = _triples(pose_in_goal_frame, "pose_in_goal_frame")
+    g = _triples(goal, "goal")
+    c, s = np.cos(g[..., 2]), np.sin(g[..., 2])
+    return np.stack(
+        [g[..., 0] + c * p[..., 0] - s * p[..., 1], g[..., 1] + s * p[..., 0] + c * p[..., 1], p[..., 2] + g[..., 2]],
+        axis=-1,
+    )
+
+
+def pose_to_brockett(pose, goal=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """World pose (heading continuous) -> Brockett state relative to ``goal``."""
+    q = to_goal_frame(pose, goal)
+    x, y, th = q[..., 0], q[..., 1], q[..., 2]
+    c, s = np.cos(th), np.sin(th)
+    along = x * c + y * s
+    across = x * s - y * c
+    return np.stack([th, along, 2.0 * across - th * along], axis=-1)
+
+
+def brockett_to_pose(x, goal=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Brockett state -> world pose (exact inverse of :func:`pose_to_brockett`)."""
+    b = _triples(x, "Brockett state")
+    th, along = b[..., 0], b[..., 1]
+    across = 0.5 * (b[..., 2] + th * along)
+    c, s = np.cos(th), np.sin(th)
+    q = np.stack([along * c + across * s, along * s - across * c, th], axis=-1)
+    return from_goal_frame(q, goal)
+
+
+def unicycle_to_brockett_input(pose_in_goal_frame, v, w):
+    """(v, w) at a goal-frame pose -> Brockett inputs (u1, u2)."""
+    q = _triples(pose_in_goal_frame, "pose_in_goal_frame")
+    v = np.asarray(v, dtype=float)
+    w = np.asarray(w, dtype=float)
+    across = q[..., 0] * np.sin(q[..., 2]) - q[..., 1] * np.cos(q[..., 2])
+    return w + 0.0 * across, v - across * w
+
+
+def brockett_to_unicycle_input(pose_in_goal_frame, u1, u2):
+    """Brockett inputs (u1, u2) at a goal-frame pose -> (v, w)."""
+    q = _triples(pose_in_goal_frame, "pose_in_goal_frame")
+    u1 = np.asarray(u1, dtype=float)
+    u2 = np.asarray(u2, dtype=float)
+    across = q[..., 0] * np.sin(q[..., 2]) - q[..., 1] * np.cos(q[..., 2])
+    return u2 + across * u1, u1 + 0.0 * across
+
+
+class HeadingUnwrapper:
+    """Turn a wrapped heading stream (e.g. a quaternion's yaw) into a continuous one.
+
+    The first heading is wrapped into (-pi, pi] relative to ``reference`` (the
+    goal heading), once; every later reading is moved by the multiple of 2 pi
+    that makes it closest to the previous continuous value.  Readings must be
+    taken often enough that the true heading changes by less than pi between
+    them (at 2 kHz this allows 6000 rad/s).
+    """
+
+    def __init__(self, reference: float = 0.0):
+        reference = float(reference)
+        if not math.isfinite(reference):
+            raise MjoscError(f"reference heading must be finite, got {reference!r}")
+        self.reference = reference
+        self.value: float | None = None
+
+    def reset(self) -> None:
+        self.value = None
+
+    def __call__(self, heading: float) -> float:
+        heading = float(heading)
+        if not math.isfinite(heading):
+            raise MjoscError(f"heading reading must be finite, got {heading!r}")
+        if self.value is None:
+            self.value = self.reference + wrap_angle(heading - self.reference)
+        else:
+            self.value += wrap_angle(heading - self.value)
+        return self.value

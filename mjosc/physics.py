@@ -1,0 +1,542 @@
+"""Closed loop on a MuJoCo robot, measured against the ideal kinematic twin.
+
+One control period of the loop is: sensors -> pose -> goal frame -> Brockett
+coordinates -> gains (frozen at the sampling instant in sampled mode,
+re-evaluated in classical mode) -> u(t) -> (v, w) -> clipped actuator commands
+-> ``mj_step`` for the period.
+
+Timing contract
+---------------
+* Physics steps of ``robot.timestep``; eps must be a whole number of steps.
+* The command is held over a control period of ``control_dt`` (default 2 ms,
+  i.e. a 500 Hz controller, rounded to whole steps) and evaluated at the
+  period's midpoint, so the held value is a second-order approximation of
+  u(t).  Holding lets MuJoCo step a whole period in one ``mj_step(m, d,
+  nstep)`` call: in sampled mode u(t) over an interval is an explicit function
+  of time and is computed for all its periods at once, leaving a few float
+  operations per period in Python.
+* Records (``qpos``, poses, commands) are taken at ``record_hz``, on period
+  boundaries, plus the final state.
+
+The kinematic twin is the ideal unicycle, simulated exactly: the Brockett
+closed form on each interval (:func:`mjosc.simulate`) and the exact map back to
+the pose (:func:`mjosc.coords.brockett_to_pose`).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from mjosc.coords import brockett_to_pose, from_goal_frame, pose_to_brockett, to_goal_frame, wrap_angle
+from mjosc.design import brockett_gains, check_eps
+from mjosc.errors import MjoscError
+from mjosc.feedback import OscillatingFeedback, check_mode, control_from_gains
+from mjosc.lyapunov import scaled
+from mjosc.robots import ROBOTS, Robot, make_robot
+from mjosc.simulation import brockett_propagate, simulate
+from mjosc.systems import brockett
+
+__all__ = ["RunRecord", "run_closed_loop", "kinematic_peaks", "choose_gamma_eps", "GammaEpsChoice", "METRIC_KEYS"]
+
+METRIC_KEYS = (
+    "final_pose_error",
+    "final_brockett_norm",
+    "max_deviation",
+    "interval_prediction_error_max",
+    "interval_prediction_error_rms",
+    "lateral_slip_rms",
+    "lateral_slip_max",
+    "longitudinal_slip_rms",
+    "saturation_fraction",
+    "warnings",
+    "converged",
+)
+
+_TWO_PI = 2.0 * math.pi
+
+
+@dataclass
+class RunRecord:
+    """A recorded closed-loop run (see CONTRACTS.md: render and envs consume it).
+
+    t (N,); qpos (N, nq); pose, twin_pose (N, 3) world frame, heading
+    unwrapped; brockett, twin_brockett (N, 3) relative to the goal; command,
+    applied (N, 2) (v, w) before and after clipping; metrics: the JSON metrics.
+    """
+
+    robot: Robot
+    preset: str
+    eps: float
+    mode: str
+    gamma: float
+    start: np.ndarray
+    goal: np.ndarray
+    t: np.ndarray
+    qpos: np.ndarray
+    pose: np.ndarray
+    twin_pose: np.ndarray
+    brockett: np.ndarray
+    twin_brockett: np.ndarray
+    command: np.ndarray
+    applied: np.ndarray
+    metrics: dict
+    branch: str = "+"
+    interval_prediction_error: np.ndarray = field(default=None, repr=False)
+
+    def summary(self) -> str:
+        """A readable multi-line summary of the metrics."""
+        m = self.metrics
+        lines = [
+            f"{self.robot.name} ({self.preset}), mode {self.mode}, eps {self.eps:g}, gamma {self.gamma:g}, "
+            f"start {_fmt(self.start)} -> goal {_fmt(self.goal)}, {self.t[-1]:g} s",
+            f"  final pose error       {m['final_pose_error']['position']:.3g} m, {m['final_pose_error']['heading']:.3g} rad",
+            f"  final |x| (Brockett)   {m['final_brockett_norm']:.3g}",
+            f"  max deviation vs twin  {m['max_deviation']['position']:.3g} m, {m['max_deviation']['heading']:.3g} rad",
+            f"  interval prediction    max {m['interval_prediction_error_max']:.3g} m, rms {m['interval_prediction_error_rms']:.3g} m",
+            f"  lateral slip           rms {m['lateral_slip_rms']:.3g} m/s, max {m['lateral_slip_max']:.3g} m/s",
+            f"  longitudinal slip      rms {m['longitudinal_slip_rms']:.3g} m/s",
+            f"  saturated              {100 * m['saturation_fraction']:.1f} % of the time",
+            f"  MuJoCo warnings        {m['warnings'] or 'none'}",
+            f"  converged              {'yes' if m['converged'] else 'NO'}",
+        ]
+        return "\n".join(lines)
+
+
+def _fmt(p) -> str:
+    return "(" + ", ".join(f"{float(v):g}" for v in p) + ")"
+
+
+def _as_pose(value, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise MjoscError(f"{name} must be 3 finite numbers x, y, theta, got {np.asarray(value).tolist()}")
+    return arr
+
+
+def _positive(value, name: str) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise MjoscError(f"{name} must be a positive number, got {value!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise MjoscError(f"{name} must be a positive finite number, got {value!r}")
+    return value
+
+
+def _warning_counts(data: mujoco.MjData) -> dict:
+    return {
+        mujoco.mjtWarning(i).name: int(data.warning[i].number)
+        for i in range(int(mujoco.mjtWarning.mjNWARNING))
+        if data.warning[i].number > 0
+    }
+
+
+def _feedback(eps, gamma, mode, branch) -> OscillatingFeedback:
+    return OscillatingFeedback(brockett(), eps, V=scaled(gamma), mode=mode, branch=branch)
+
+
+def _segments(n0: int, n1: int, period: int, record_every: int):
+    """Cut the steps [n0, n1) at control-period starts (from n0) and at record instants."""
+    cuts = set(range(n0, n1, period))
+    first = -(-n0 // record_every) * record_every
+    cuts.update(range(first, n1, record_every))
+    starts = np.array(sorted(cuts), dtype=np.int64)
+    lengths = np.diff(np.append(starts, n1))
+    return starts, lengths
+
+
+def run_closed_loop(
+    robot_or_name,
+    *,
+    preset: str = "ideal",
+    start,
+    goal=(0.0, 0.0, 0.0),
+    eps: float,
+    duration: float,
+    mode: str = "sampled",
+    gamma: float = 1.0,
+    branch: str | None = None,
+    record_hz: float = 100.0,
+    progress: bool = False,
+    control_dt: float = 2e-3,
+    tol_position: float = 0.01,
+    tol_heading: float = 0.02,
+    robot_options: dict | None = None,
+) -> RunRecord:
+    """Run the oscillating feedback on a MuJoCo robot and its kinematic twin.
+
+    Parameters
+    ----------
+    robot_or_name: a robot object (its own preset is used) or a name in ``mjosc.robots.ROBOTS``.
+    preset: "ideal" (default) or "realistic", when a name is given.
+    start, goal: world poses (x, y, theta); the start heading is wrapped into
+        (-pi, pi] relative to the goal once, then followed continuously.
+    eps: sampling interval (s), a whole number of physics steps.
+    duration: simulated time (s).
+    mode: "sampled" (gains frozen at t_j = j eps, default) or "classical"
+        (re-evaluated at the measured state every control period).
+    gamma: Lyapunov scale, V = gamma |x|^2 / 2; one ideal interval maps x to (1 - gamma eps) x.
+    branch: root of the amplitude quadratic ("+", "-", "min"); default as
+        :class:`mjosc.OscillatingFeedback` ("min" sampled, "+" classical).
+    record_hz: recording rate (default 100 Hz).
+    progress: show a tqdm bar on stderr.
+    control_dt: controller period (default 2 ms), rounded to whole steps.
+    tol_position, tol_heading: ``converged`` needs the final pose error within
+        these (m, rad), no MuJoCo warning and a finite state.
+    robot_options: keyword options for :func:`mjosc.robots.make_robot` when a name is given.
+    """
+    if isinstance(robot_or_name, Robot):
+        robot = robot_or_name
+    elif isinstance(robot_or_name, str):
+        robot = make_robot(robot_or_name, preset=preset, **(robot_options or {}))
+    else:
+        raise MjoscError(f"robot must be a name ({', '.join(ROBOTS)}) or a robot object, got {robot_or_name!r}")
+    eps = check_eps(eps)
+    duration = _positive(duration, "duration")
+    mode = check_mode(mode)
+    gamma = _positive(gamma, "gamma")
+    record_hz = _positive(record_hz, "record_hz")
+    control_dt = _positive(control_dt, "control_dt")
+    start = _as_pose(start, "start")
+    goal = _as_pose(goal, "goal")
+    feedback = _feedback(eps, gamma, mode, branch)
+    branch = feedback.branch
+
+    model = robot.model
+    dt = robot.timestep
+    steps_per_interval = eps / dt
+    if abs(steps_per_interval - round(steps_per_interval)) > 1e-6 * max(1.0, steps_per_interval):
+        raise MjoscError(
+            f"eps = {eps:g} s is not a whole number of physics steps of {dt:g} s; choose eps as a multiple of {dt:g}"
+        )
+    steps_per_interval = int(round(steps_per_interval))
+    total_steps = int(round(duration / dt))
+    if total_steps < 1:
+        raise MjoscError(f"duration = {duration:g} s is shorter than one physics step of {dt:g} s")
+    period = max(1, int(round(control_dt / dt)))
+    record_every = max(1, int(round(1.0 / (record_hz * dt))))
+
+    # Start: heading wrapped once relative to the goal; the robot rolls with the t = 0 command.
+    start_goal = to_goal_frame(start, goal)
+    start_goal[2] = wrap_angle(start_goal[2])
+    start = from_goal_frame(start_goal, goal)
+    x0 = pose_to_brockett(start, goal)
+    u0 = control_from_gains(0.0, feedback.gains(x0), eps, 2)
+    across0 = start_goal[0] * math.sin(start_goal[2]) - start_goal[1] * math.cos(start_goal[2])
+    v0, w0, _ = robot.clip(u0[1] + across0 * u0[0], u0[0])
+    data = robot.make_data()
+    robot.set_pose(data, start, v=float(v0), w=float(w0))
+
+    gx, gy, gth = (float(g) for g in goal)
+    cg, sg = math.cos(gth), math.sin(gth)
+    pa, qa = robot.pos_adr, robot.quat_adr
+    m00, m01 = float(robot.ctrl_matrix[0, 0]), float(robot.ctrl_matrix[0, 1])
+    m10, m11 = float(robot.ctrl_matrix[1, 0]), float(robot.ctrl_matrix[1, 1])
+    v_max = math.inf if robot.v_max is None else robot.v_max
+    w_max = math.inf if robot.w_max is None else robot.w_max
+    sensordata = data.sensordata
+    ctrl = data.ctrl
+    step = mujoco.mj_step
+    atan2, sin, cos = math.atan2, math.sin, math.cos
+    badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
+
+    # Per-period logs (Python lists: appending floats is the cheapest thing Python does).
+    seg_len, seg_u1, seg_u2, seg_v, seg_w, seg_va, seg_wa = [], [], [], [], [], [], []
+    seg_rows = []  # sensordata rows at period starts, for slip
+    rec_step, rec_qpos, rec_pose, rec_cmd, rec_app = [], [], [], [], []
+    interval_x, interval_first_seg = [], []
+
+    th = float(start_goal[2])  # continuous heading in the goal frame
+    nsteps_done = 0
+    failed = None
+    n_intervals = -(-total_steps // steps_per_interval)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_intervals, desc=f"{robot.name} eps={eps:g}", unit="interval", file=sys.stderr, leave=False)
+    try:
+        for j in range(n_intervals):
+            n0 = j * steps_per_interval
+            n1 = min(total_steps, n0 + steps_per_interval)
+            starts, lengths = _segments(n0, n1, period, record_every)
+            t_mid = (starts + 0.5 * lengths) * dt
+            recflag = (starts % record_every == 0).tolist()
+            lengths_l = lengths.tolist()
+            if mode == "sampled":
+                xb = _measured_brockett(sensordata, pa, qa, gx, gy, cg, sg, gth, th)
+                gains = feedback.gains(xb)
+                U = control_from_gains(t_mid, gains, eps, 2)
+                U1, U2 = U[:, 0].tolist(), U[:, 1].tolist()
+            interval_first_seg.append(len(seg_len))
+            for i, nstep in enumerate(lengths_l):
+                s = sensordata
+                px, py = s[pa], s[pa + 1]
+                qw, qx, qy, qz = s[qa], s[qa + 1], s[qa + 2], s[qa + 3]
+                yaw = atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)) - gth
+                d = yaw - th
+                th += d - _TWO_PI * math.floor((d + math.pi) / _TWO_PI)
+                dx, dy = px - gx, py - gy
+                xg = cg * dx + sg * dy
+                yg = cg * dy - sg * dx
+                ct, st = cos(th), sin(th)
+                across = xg * st - yg * ct
+                if mode == "sampled":
+                    u1, u2 = U1[i], U2[i]
+                else:
+                    along = xg * ct + yg * st
+                    xb = (th, along, 2.0 * across - th * along)
+                    g = brockett_gains(xb, eps, branch=branch, V=feedback.V)
+                    uu = control_from_gains(float(t_mid[i]), g, eps, 2)
+                    u1, u2 = float(uu[0]), float(uu[1])
+                if i == 0:
+                    interval_x.append((th, xg * ct + yg * st, 2.0 * across - th * (xg * ct + yg * st)))
+                v = u2 + across * u1
+                w = u1
+                va = v_max if v > v_max else (-v_max if v < -v_max else v)
+                wa = w_max if w > w_max else (-w_max if w < -w_max else w)
+                ctrl[0] = m00 * va + m01 * wa
+                ctrl[1] = m10 * va + m11 * wa
+                if recflag[i]:
+                    rec_step.append(nsteps_done)
+                    rec_qpos.append(data.qpos.copy())
+                    rec_pose.append((px, py, th + gth))
+                    rec_cmd.append((v, w))
+                    rec_app.append((va, wa))
+                seg_rows.append(s.copy())
+                seg_len.append(nstep)
+                seg_u1.append(u1)
+                seg_u2.append(u2)
+                seg_v.append(v)
+                seg_w.append(w)
+                seg_va.append(va)
+                seg_wa.append(wa)
+                step(model, data, nstep)
+                nsteps_done += nstep
+            if data.warning[badqacc].number or not np.all(np.isfinite(data.qpos)):
+                failed = "MuJoCo reset the simulation after a bad acceleration" if data.warning[badqacc].number \
+                    else "the state became non-finite"
+                break
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+
+    # Final state.
+    s = sensordata
+    px, py = float(s[pa]), float(s[pa + 1])
+    finite = bool(np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(s)))
+    if finite:
+        yaw = robot.read_pose(data)[2] - gth
+        th += wrap_angle(yaw - th)
+    xg, yg = cg * (px - gx) + sg * (py - gy), cg * (py - gy) - sg * (px - gx)
+    final_x = (th, xg * math.cos(th) + yg * math.sin(th),
+               2.0 * (xg * math.sin(th) - yg * math.cos(th)) - th * (xg * math.cos(th) + yg * math.sin(th)))
+    rec_step.append(nsteps_done)
+    rec_qpos.append(data.qpos.copy())
+    rec_pose.append((px, py, th + gth))
+    last_cmd = rec_cmd[-1] if rec_cmd else (0.0, 0.0)
+    rec_cmd.append(last_cmd)
+    rec_app.append(rec_app[-1] if rec_app else (0.0, 0.0))
+    interval_x.append(final_x)
+
+    t = np.array(rec_step, float) * dt
+    if len(t) > 1 and t[-1] - t[-2] < 1e-12:  # the final state coincides with a record instant
+        keep = np.r_[np.arange(len(t) - 2), len(t) - 1]
+        t = t[keep]
+        rec_qpos = [rec_qpos[k] for k in keep]
+        rec_pose = [rec_pose[k] for k in keep]
+        rec_cmd = [rec_cmd[k] for k in keep]
+        rec_app = [rec_app[k] for k in keep]
+    pose = np.array(rec_pose, float)
+    qpos = np.array(rec_qpos, float)
+    brock = pose_to_brockett(pose, goal) if finite else np.full_like(pose, np.nan)
+
+    # The twin: same controller, ideal unicycle, exact.
+    twin_traj = simulate(brockett(), _feedback(eps, gamma, mode, branch), x0, max(t[-1], dt), mode=mode)
+    twin_brockett = twin_traj.at(t)
+    twin_pose = brockett_to_pose(twin_brockett, goal)
+
+    # Per-interval prediction from MuJoCo's own state with the same (held) control.
+    seg_len_a = np.array(seg_len, float) * dt
+    u1a, u2a = np.array(seg_u1), np.array(seg_u2)
+    errors = []
+    n_full = len(interval_first_seg) if failed is None else len(interval_first_seg) - 1
+    bounds = interval_first_seg + [len(seg_len)]
+    for j in range(n_full):
+        a, b = bounds[j], bounds[j + 1]
+        if abs(seg_len_a[a:b].sum() - eps) > 0.5 * dt:
+            continue  # a last, partial interval
+        predicted = _propagate_held(np.array(interval_x[j]), u1a[a:b], u2a[a:b], seg_len_a[a:b])
+        p_pred = brockett_to_pose(predicted, goal)
+        p_meas = brockett_to_pose(np.array(interval_x[j + 1]), goal)
+        errors.append(math.hypot(*(p_pred[:2] - p_meas[:2])))
+    errors = np.array(errors, float)
+
+    rows = np.array(seg_rows) if seg_rows else np.zeros((0, model.nsensordata))
+    lateral, longitudinal = robot.slip_arrays(rows)
+    weights = seg_len_a / seg_len_a.sum() if len(seg_len_a) else seg_len_a
+    lon_sq = np.mean(np.asarray(longitudinal).reshape(len(weights), -1) ** 2, axis=1) if len(weights) else weights
+    saturated = (np.array(seg_v) != np.array(seg_va)) | (np.array(seg_w) != np.array(seg_wa))
+
+    warnings = _warning_counts(data)
+    if not finite:
+        warnings["nonfinite_state"] = 1
+    pos_err = math.hypot(px - gx, py - gy)
+    head_err = abs(wrap_angle(th)) if finite else math.nan
+    dev = pose - twin_pose
+    metrics = {
+        "final_pose_error": {"position": _num(pos_err), "heading": _num(head_err)},
+        "final_brockett_norm": _num(np.linalg.norm(final_x)),
+        "max_deviation": {
+            "position": _num(np.max(np.hypot(dev[:, 0], dev[:, 1]))),
+            "heading": _num(np.max(np.abs(dev[:, 2]))),
+        },
+        "interval_prediction_error_max": _num(errors.max()) if errors.size else None,
+        "interval_prediction_error_rms": _num(np.sqrt(np.mean(errors**2))) if errors.size else None,
+        "lateral_slip_rms": _num(np.sqrt(np.sum(weights * lateral**2))) if len(weights) else None,
+        "lateral_slip_max": _num(np.max(np.abs(lateral))) if len(weights) else None,
+        "longitudinal_slip_rms": _num(np.sqrt(np.sum(weights * lon_sq))) if len(weights) else None,
+        "saturation_fraction": _num(np.sum(weights * saturated)) if len(weights) else 0.0,
+        "warnings": warnings,
+        "converged": bool(failed is None and finite and not warnings
+                          and pos_err <= tol_position and head_err <= tol_heading),
+    }
+    return RunRecord(
+        robot=robot, preset=robot.preset, eps=eps, mode=mode, gamma=gamma, start=start, goal=goal,
+        t=t, qpos=qpos, pose=pose, twin_pose=twin_pose, brockett=brock, twin_brockett=twin_brockett,
+        command=np.array(rec_cmd, float), applied=np.array(rec_app, float), metrics=metrics,
+        branch=branch, interval_prediction_error=errors,
+    )
+
+
+def _num(value):
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def _measured_brockett(s, pa, qa, gx, gy, cg, sg, gth, th_prev):
+    """Brockett state from the current sensordata, heading continued from th_prev."""
+    qw, qx, qy, qz = s[qa], s[qa + 1], s[qa + 2], s[qa + 3]
+    yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)) - gth
+    th = th_prev + wrap_angle(yaw - th_prev)
+    dx, dy = s[pa] - gx, s[pa + 1] - gy
+    xg, yg = cg * dx + sg * dy, cg * dy - sg * dx
+    along = xg * math.cos(th) + yg * math.sin(th)
+    across = xg * math.sin(th) - yg * math.cos(th)
+    return np.array([th, along, 2.0 * across - th * along])
+
+
+def _propagate_held(x, u1, u2, h):
+    """Exact Brockett flow under piecewise-constant (u1, u2) held for durations h.
+
+    With u constant, x3' = u1 x2 - u2 x1 is constant along the piece (its
+    derivative u1 u2 - u2 u1 vanishes), so every piece is exact.
+    """
+    x1 = x[0] + np.concatenate([[0.0], np.cumsum(u1 * h)])
+    x2 = x[1] + np.concatenate([[0.0], np.cumsum(u2 * h)])
+    x3 = x[2] + np.sum(h * (u1 * x2[:-1] - u2 * x1[:-1]))
+    return np.array([x1[-1], x2[-1], x3])
+
+
+# -- Within a real robot's limits -------------------------------------------
+
+
+def kinematic_peaks(start, goal=(0.0, 0.0, 0.0), *, eps: float, gamma: float = 1.0, branch: str = "min",
+                    horizon: float | None = None, points_per_interval: int = 64, settle: float = 1e-3):
+    """Predicted peaks (max |v|, max |w|) of the ideal closed loop (sampled mode), from the closed form.
+
+    The twin is propagated exactly interval by interval; on each interval u(t)
+    is eq. ``S1`` and (v, w) = (u2 + (x sin th - y cos th) u1, u1) along the
+    exact pose.  Stops after ``horizon`` seconds (default: until |x| has fallen
+    below ``settle`` times its start value, at most 400 intervals).
+    """
+    eps = check_eps(eps)
+    gamma = _positive(gamma, "gamma")
+    start = _as_pose(start, "start")
+    goal = _as_pose(goal, "goal")
+    q = to_goal_frame(start, goal)
+    q[2] = wrap_angle(q[2])
+    x = pose_to_brockett(from_goal_frame(q, goal), goal)
+    norm0 = max(float(np.linalg.norm(x)), 1e-300)
+    n_max = 400 if horizon is None else max(1, math.ceil(_positive(horizon, "horizon") / eps - 1e-9))
+    s = np.linspace(0.0, eps, int(points_per_interval), endpoint=False)
+    V = scaled(gamma)
+    v_peak = w_peak = 0.0
+    for _ in range(n_max):
+        gains = brockett_gains(x, eps, branch=branch, V=V)
+        path = brockett_propagate(x, gains, eps, s)
+        u = control_from_gains(s, gains, eps, 2)
+        p = brockett_to_pose(path)  # goal frame (goal = origin)
+        across = p[:, 0] * np.sin(p[:, 2]) - p[:, 1] * np.cos(p[:, 2])
+        v_peak = max(v_peak, float(np.max(np.abs(u[:, 1] + across * u[:, 0]))))
+        w_peak = max(w_peak, float(np.max(np.abs(u[:, 0]))))
+        x = brockett_propagate(x, gains, eps, eps)
+        if horizon is None and np.linalg.norm(x) < settle * norm0:
+            break
+    return v_peak, w_peak
+
+
+@dataclass
+class GammaEpsChoice:
+    """A (gamma, eps) pair whose predicted peaks fit the limits.
+
+    ``contraction`` = gamma eps: one ideal interval maps x to (1 - gamma eps) x.
+    """
+
+    gamma: float
+    eps: float
+    v_peak: float
+    w_peak: float
+    contraction: float
+
+    def as_dict(self) -> dict:
+        return {"gamma": self.gamma, "eps": self.eps, "v_peak": self.v_peak, "w_peak": self.w_peak,
+                "contraction": self.contraction}
+
+
+def choose_gamma_eps(start, goal=(0.0, 0.0, 0.0), *, v_max: float, w_max: float, margin: float = 0.8,
+                     contraction: float = 1.0, eps_min: float = 0.25, eps_max: float = 120.0,
+                     growth: float = 1.1, branch: str = "min", resolution: float = 0.01) -> GammaEpsChoice:
+    """Pick gamma and eps for a start pose so that the predicted peaks of |v|, |w| stay within limits.
+
+    With gamma = contraction / eps fixed by the wanted contraction per interval
+    (default 1: the ideal loop reaches the goal in one interval), the closed
+    form's amplitudes fall as eps grows (a is about sqrt(2 pi gamma |x3| / eps)
+    = sqrt(2 pi contraction |x3|) / eps), so the fastest choice is the smallest
+    eps on the geometric grid eps_min * growth^i (rounded to ``resolution``
+    seconds, so that it is a whole number of physics steps of 0.5 or 2 ms) whose
+    :func:`kinematic_peaks` lie within ``margin`` x (v_max, w_max).  The margin
+    leaves room for the physical robot deviating from the kinematic one.
+    Raises MjoscError when even eps_max does not fit.
+    """
+    v_max = _positive(v_max, "v_max")
+    w_max = _positive(w_max, "w_max")
+    margin = _positive(margin, "margin")
+    contraction = _positive(contraction, "contraction")
+    if contraction > 1.0:
+        raise MjoscError(f"contraction = gamma eps must lie in (0, 1], got {contraction!r}")
+    eps_min, eps_max = _positive(eps_min, "eps_min"), _positive(eps_max, "eps_max")
+    growth, resolution = _positive(growth, "growth"), _positive(resolution, "resolution")
+    if growth <= 1.0:
+        raise MjoscError(f"growth must be > 1, got {growth!r}")
+    start = _as_pose(start, "start")
+    goal = _as_pose(goal, "goal")
+    eps = eps_min
+    while eps <= eps_max * (1 + 1e-12):
+        e = max(resolution, round(eps / resolution) * resolution)
+        gamma = contraction / e
+        v, w = kinematic_peaks(start, goal, eps=e, gamma=gamma, branch=branch)
+        if v <= margin * v_max and w <= margin * w_max:
+            return GammaEpsChoice(gamma=gamma, eps=e, v_peak=v, w_peak=w, contraction=contraction)
+        eps *= growth
+    raise MjoscError(
+        f"no eps up to {eps_max:g} s keeps the predicted peaks from {start.tolist()} within {margin:g} x "
+        f"(v_max = {v_max:g} m/s, w_max = {w_max:g} rad/s) at contraction {contraction:g}; raise eps_max or the limits"
+    )

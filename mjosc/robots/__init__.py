@@ -1,0 +1,32 @@
+"""MuJoCo robots driven as unicycles: the rolling disk and the differential drive.
+
+``ROBOTS`` maps a name to its class; :func:`make_robot` builds one by name with a
+preset ("ideal" or "realistic", documented in each robot's module).
+"""
+
+from __future__ import annotations
+
+from mjosc.errors import MjoscError
+from mjosc.robots._robot import PRESETS, Robot
+from mjosc.robots.diffdrive import DiffDrive
+from mjosc.robots.disk import RollingDisk
+
+ROBOTS = {"disk": RollingDisk, "diffdrive": DiffDrive}
+
+__all__ = ["ROBOTS", "PRESETS", "Robot", "RollingDisk", "DiffDrive", "make_robot"]
+
+
+def make_robot(name: str, *, preset: str = "ideal", **options) -> Robot:
+    """Build the robot ``name`` ("disk" or "diffdrive") with a preset and keyword options.
+
+    Options are the robot class's keyword arguments (e.g. ``timestep``,
+    ``v_max``, ``w_max``; ``chassis="free"|"planar"`` for the diff drive).
+    """
+    if name not in ROBOTS:
+        raise MjoscError(f"unknown robot {name!r}; choose one of {', '.join(ROBOTS)}")
+    if preset not in PRESETS:
+        raise MjoscError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
+    try:
+        return ROBOTS[name](preset=preset, **options)
+    except TypeError as exc:
+        raise MjoscError(f"bad option for robot {name!r}: {exc}") from None

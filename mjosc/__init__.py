@@ -24,3 +24,5 @@ __all__ = [
     "brockett_gains", "brockett_steering", "brockett_propagate", "control_from_gains",
     "systems", "lie", "lyapunov", "MjoscError", "GainsError", "RankConditionError",
 ]
+
+from mjosc.envs import register_envs as _register_envs; _register_envs()  # noqa: E402,E702 - Gymnasium ids under mjosc/

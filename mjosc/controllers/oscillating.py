@@ -1,0 +1,63 @@
+"""This paper's feedback (Zuyev, eq. S1 with the Brockett closed form) through the exact unicycle map."""
+
+from __future__ import annotations
+
+from mjosc import coords
+from mjosc.controllers.base import Controller, brockett_state, goal_frame_pose, info_time, normalize
+from mjosc.errors import MjoscError
+from mjosc.feedback import OscillatingFeedback, check_mode
+from mjosc.lyapunov import scaled
+from mjosc.systems import brockett
+
+
+class OscillatingController(Controller):
+    """Zuyev's oscillating feedback on the Brockett coordinates of the unicycle.
+
+    Source: A. Zuyev, "Exponential stabilization of nonholonomic systems by means
+    of oscillating controls", section ``section_Brockett``:
+    u1 = v1 + a cos(2 pi k t / eps), u2 = v2 + a sin(2 pi k t / eps) with
+    v = -gamma (x1, x2), k = sign x3 and a = -gamma x1 +/- sqrt(gamma^2 x1^2 + 2 pi gamma |x3| / eps)
+    (V = gamma |x|^2 / 2), then (v, w) = (u2 + (x sin th - y cos th) u1, u1)
+    (DESIGN.md).  The phase t is the environment's time, so the sampling
+    instants t_j = j eps line up with the observation's phase.
+
+    Gains: ``eps`` (default: the environment's ``info["eps"]``, 1 s for the
+    mjosc envs), ``gamma`` = 1 (so one exact sampled interval maps x to
+    (1 - gamma eps) x), ``mode`` = "sampled" (gains frozen at t_j; "classical"
+    recomputes them every step), ``branch`` = the feedback's default ("min" sampled,
+    "+" classical).
+
+    The environment holds (v, w) constant over a step, so the law is evaluated
+    at the middle of the step (midpoint rule, error O(dt^2) per step).
+    """
+
+    name = "oscillating"
+
+    def __init__(self, *, eps: float | None = None, gamma: float = 1.0, mode: str = "sampled", branch: str | None = None):
+        self.eps = None if eps is None else float(eps)
+        self.gamma = float(gamma)
+        self.mode = check_mode(mode)
+        self.branch = branch
+        self.V = scaled(self.gamma)  # validates gamma
+        self._feedback: OscillatingFeedback | None = None
+
+    def reset(self, obs, info) -> None:
+        eps = self.eps if self.eps is not None else info.get("eps")
+        if eps is None:
+            raise MjoscError("the oscillating controller needs eps: pass eps=... or use an mjosc environment")
+        self._feedback = OscillatingFeedback(brockett(), eps, V=self.V, mode=self.mode, branch=self.branch)
+        self._feedback.reset()
+
+    def act(self, obs, info):
+        if self._feedback is None:
+            self.reset(obs, info)
+        t, dt = info_time(info)
+        u1, u2 = self._feedback.control(t + 0.5 * dt, brockett_state(obs))
+        v, w = coords.brockett_to_unicycle_input(goal_frame_pose(obs), u1, u2)
+        return normalize(float(v), float(w), info)
+
+    @property
+    def params(self) -> dict:
+        fb = self._feedback
+        return {"eps": fb.eps if fb else self.eps, "gamma": self.gamma, "mode": self.mode,
+                "branch": fb.branch if fb else self.branch}

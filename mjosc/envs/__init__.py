@@ -1,0 +1,37 @@
+"""Gymnasium environments, registered under the ``mjosc/`` namespace on ``import mjosc``.
+
+| id | robot | dt | max_episode_steps |
+|---|---|---|---|
+| ``mjosc/Unicycle-v0`` | ideal kinematic unicycle, exact arcs | 0.05 s | 400 (20 s) |
+| ``mjosc/RollingDisk-v0`` | MuJoCo rolling disk (presets ideal, realistic) | timestep * frame_skip | 1000 |
+| ``mjosc/DiffDrive-v0`` | MuJoCo differential drive (presets ideal, realistic) | timestep * frame_skip | 1000 |
+
+All three share one shape (see :class:`mjosc.envs.unicycle.UnicycleEnv`).
+Registration uses entry-point strings, so ``import mjosc`` imports neither
+MuJoCo nor the environment modules.
+"""
+
+from __future__ import annotations
+
+ENVS = {
+    "mjosc/Unicycle-v0": ("mjosc.envs.unicycle:UnicycleEnv", 400),
+    "mjosc/RollingDisk-v0": ("mjosc.envs.rolling_disk:RollingDiskEnv", 1000),
+    "mjosc/DiffDrive-v0": ("mjosc.envs.diffdrive:DiffDriveEnv", 1000),
+}
+
+
+def register_envs() -> list[str]:
+    """Register every mjosc environment with Gymnasium (idempotent); return the ids."""
+    import importlib.util
+
+    import gymnasium
+
+    registered = []
+    for env_id, (entry_point, max_steps) in ENVS.items():
+        module = entry_point.split(":")[0]
+        if importlib.util.find_spec(module) is None:
+            continue
+        if env_id not in gymnasium.registry:
+            gymnasium.register(id=env_id, entry_point=entry_point, max_episode_steps=max_steps)
+        registered.append(env_id)
+    return registered

@@ -1,0 +1,237 @@
+"""What the three mjosc environments share: spaces, reward, termination, starts.
+
+A subclass supplies the motion (``_place`` puts the robot at a start pose,
+``_advance`` applies one constant (v, w) for ``dt`` seconds and returns the new
+world pose, heading continuous) and, optionally, a frame for ``render``.
+Everything a user or a controller sees is computed here from that pose, so the
+kinematic and the MuJoCo environments have exactly one shape.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+
+import gymnasium as gym
+import numpy as np
+
+from mjosc import coords
+from mjosc.errors import MjoscError
+
+#: Observation layout (index -> meaning); the class docstrings show it as a table.
+OBSERVATION_NAMES = (
+    "x_goal",  # position along the goal heading, m
+    "y_goal",  # position across the goal heading, m
+    "cos_theta",  # heading relative to the goal
+    "sin_theta",
+    "brockett_x1",  # Brockett coordinates of DESIGN.md (x1 = unwrapped relative heading)
+    "brockett_x2",
+    "brockett_x3",
+    "phase",  # (t mod eps) / eps in [0, 1)
+)
+
+
+def _finite(value, name: str) -> float:
+    value = float(value)
+    if not math.isfinite(value):
+        raise MjoscError(f"{name} must be finite, got {value!r}")
+    return value
+
+
+def _positive(value, name: str) -> float:
+    value = _finite(value, name)
+    if value <= 0:
+        raise MjoscError(f"{name} must be positive, got {value!r}")
+    return value
+
+
+def _pose(value, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise MjoscError(f"{name} must be 3 finite numbers (x, y, theta), got {value!r}")
+    return arr
+
+
+def arc_step(pose, v: float, w: float, dt: float) -> np.ndarray:
+    """Exact unicycle motion for constant (v, w) over dt (a circular arc or a line).
+
+    The chord has length v dt sin(phi)/phi along the mid heading th + phi, with
+    phi = w dt / 2; written with numpy's sinc so w -> 0 needs no special case.
+    """
+    x, y, th = pose
+    phi = 0.5 * w * dt
+    chord = v * dt * np.sinc(phi / np.pi)
+    mid = th + phi
+    return np.array([x + chord * math.cos(mid), y + chord * math.sin(mid), th + w * dt])
+
+
+class NonholonomicEnv(gym.Env, abc.ABC):
+    """Base class; see :class:`mjosc.envs.unicycle.UnicycleEnv` for the documented contract."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    def __init__(
+        self,
+        *,
+        dt: float,
+        v_max: float,
+        w_max: float,
+        goal=(0.0, 0.0, 0.0),
+        start_radius=(0.5, 1.0),
+        start_heading: float = math.pi,
+        eps: float = 1.0,
+        gamma: float = 1.0,
+        effort_weight: float = 0.01,
+        tolerance: float = 0.05,
+        hold_time: float = 0.5,
+        render_mode: str | None = None,
+    ):
+        self.dt = _positive(dt, "dt")
+        self.v_max = _positive(v_max, "v_max")
+        self.w_max = _positive(w_max, "w_max")
+        self.goal = _pose(goal, "goal")
+        radius = np.asarray(start_radius, dtype=float).reshape(-1)
+        if radius.shape != (2,) or not np.all(np.isfinite(radius)) or not 0 <= radius[0] <= radius[1]:
+            raise MjoscError(f"start_radius must be (r_min, r_max) with 0 <= r_min <= r_max, got {start_radius!r}")
+        self.start_radius = (float(radius[0]), float(radius[1]))
+        self.start_heading = _finite(start_heading, "start_heading")
+        if not 0 <= self.start_heading <= math.pi:
+            raise MjoscError(f"start_heading must lie in [0, pi] (a half-range in rad), got {start_heading!r}")
+        self.eps = _positive(eps, "eps")
+        self.gamma = _positive(gamma, "gamma")
+        self.effort_weight = _finite(effort_weight, "effort_weight")
+        if self.effort_weight < 0:
+            raise MjoscError(f"effort_weight must be >= 0, got {effort_weight!r}")
+        self.tolerance = _positive(tolerance, "tolerance")
+        self.hold_time = _finite(hold_time, "hold_time")
+        if self.hold_time < 0:
+            raise MjoscError(f"hold_time must be >= 0, got {hold_time!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise MjoscError(
+                f"render_mode {render_mode!r} is not supported; use one of {self.metadata['render_modes']} or None"
+            )
+        self.render_mode = render_mode
+        # Gymnasium's MuJoCo convention: render_fps follows dt (instance copy, class stays untouched).
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.dt}
+
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        high = np.array([np.inf, np.inf, 1.0, 1.0, np.inf, np.inf, np.inf, 1.0], dtype=np.float32)
+        low = np.array([-np.inf, -np.inf, -1.0, -1.0, -np.inf, -np.inf, -np.inf, 0.0], dtype=np.float32)
+        self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
+
+        self._steps = 0
+        self._held = 0.0
+        self._pose = self.goal.copy()
+        self._path: list[np.ndarray] = []
+        self._last_info: dict = {}
+
+    # -- subclass hooks -------------------------------------------------
+    @abc.abstractmethod
+    def _place(self, pose: np.ndarray) -> dict:
+        """Put the robot at a world pose at rest; return extra info."""
+
+    @abc.abstractmethod
+    def _advance(self, v: float, w: float) -> tuple[np.ndarray, dict]:
+        """Apply (v, w) for dt; return (world pose with continuous heading, extra info).
+
+        Extra keys the base consumes: ``v_applied``, ``w_applied`` (after the
+        robot's own clipping), ``robot_saturated`` and ``diverged`` (the
+        simulation failed: the episode is truncated).
+        """
+
+    # -- helpers --------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return self._steps * self.dt
+
+    def phase(self) -> float:
+        """(t mod eps) / eps, computed from the step count so rounding never lands on 1."""
+        ratio = self.time / self.eps
+        frac = ratio - math.floor(ratio + 1e-9)
+        return float(min(max(frac, 0.0), math.nextafter(1.0, 0.0)))
+
+    def pose_error(self, pose_goal: np.ndarray) -> float:
+        """sqrt(x^2 + y^2 + wrap(theta)^2) in the goal frame (m and rad combined).
+
+        The heading is wrapped: a robot at the goal after one extra turn is at the goal.
+        """
+        heading = coords.wrap_angle(pose_goal[2])
+        return float(math.sqrt(pose_goal[0] ** 2 + pose_goal[1] ** 2 + heading**2))
+
+    def draw_start(self) -> np.ndarray:
+        """A world pose in the annulus start_radius around the goal (uniform in area),
+        heading uniform within +/- start_heading of the goal's."""
+        r0, r1 = self.start_radius
+        r = math.sqrt(self.np_random.uniform(r0 * r0, r1 * r1))
+        bearing = self.np_random.uniform(-math.pi, math.pi)
+        heading = self.np_random.uniform(-self.start_heading, self.start_heading)
+        return coords.from_goal_frame((r * math.cos(bearing), r * math.sin(bearing), heading), self.goal)
+
+    def _observe(self, pose: np.ndarray, extra: dict, *, v=0.0, w=0.0, v_cmd=0.0, w_cmd=0.0, saturated=False):
+        pose_goal = coords.to_goal_frame(pose, self.goal)
+        x = coords.pose_to_brockett(pose, self.goal)
+        obs = np.array(
+            [pose_goal[0], pose_goal[1], math.cos(pose_goal[2]), math.sin(pose_goal[2]), *x, self.phase()],
+            dtype=np.float32,
+        )
+        error = self.pose_error(pose_goal)
+        info = {
+            "time": self.time,
+            "dt": self.dt,
+            "eps": self.eps,
+            "action_scale": (self.v_max, self.w_max),
+            "pose": pose.copy(),
+            "pose_goal": pose_goal,
+            "brockett": x,
+            "pose_error": error,
+            "V": 0.5 * self.gamma * float(x @ x),
+            "v": float(v),
+            "w": float(w),
+            "v_command": float(v_cmd),
+            "w_command": float(w_cmd),
+            "saturated": bool(saturated),
+            "in_tolerance": error <= self.tolerance,
+        }
+        info.update(extra)
+        self._last_info = info
+        return obs, info
+
+    # -- Gymnasium API --------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        start = options.get("start")
+        if start is None:
+            start = self.draw_start()
+        start = _pose(start, "options['start']").copy()
+        # wrap once into (-pi, pi] relative to the goal heading (DESIGN.md)
+        start[2] = self.goal[2] + coords.wrap_angle(start[2] - self.goal[2])
+        self._steps = 0
+        self._held = 0.0
+        extra = self._place(start)
+        self._pose = start
+        self._path = [start.copy()]
+        return self._observe(start, extra)
+
+    def step(self, action):
+        action = np.asarray(action, dtype=float).reshape(-1)
+        if action.shape != (2,) or not np.all(np.isfinite(action)):
+            raise MjoscError(f"action must be 2 finite numbers (v, w) scaled to [-1, 1], got {action!r}")
+        clipped = np.clip(action, -1.0, 1.0)
+        saturated = bool(np.any(clipped != action))
+        v_cmd, w_cmd = float(action[0]) * self.v_max, float(action[1]) * self.w_max
+        v, w = float(clipped[0]) * self.v_max, float(clipped[1]) * self.w_max
+        pose, extra = self._advance(v, w)
+        # a MuJoCo robot may clip again at its own actuator limits
+        v, w = extra.pop("v_applied", v), extra.pop("w_applied", w)
+        saturated = saturated or bool(extra.pop("robot_saturated", False))
+        self._steps += 1
+        self._pose = pose
+        self._path.append(pose.copy())
+        obs, info = self._observe(pose, extra, v=v, w=w, v_cmd=v_cmd, w_cmd=w_cmd, saturated=saturated)
+        reward = -(info["V"] + self.effort_weight * (v * v + w * w)) * self.dt
+        self._held = self._held + self.dt if info["in_tolerance"] else 0.0
+        terminated = info["in_tolerance"] and self._held >= self.hold_time - 1e-9
+        # a failed simulation (MuJoCo reset itself) ends the episode, never as a success
+        truncated = bool(info.get("diverged", False))
+        return obs, float(reward), bool(terminated and not truncated), truncated, info

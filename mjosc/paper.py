@@ -113,6 +113,31 @@ def plot_3d(run: PaperRun, path: Path) -> None:
         _save(fig, path)
 
 
+def plot_decay(runs: list[PaperRun], path: Path) -> None:
+    """|x(t)| on a log scale for every run: the exponential decay at a glance."""
+    import matplotlib
+
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(COLUMN_WIDTH_IN, 2.3))
+        ax = fig.add_subplot()
+        for run in runs:
+            tr = run.trajectory
+            label = f"{run.mode}, $x(0) = {tuple(int(v) for v in run.x0)}$"
+            if run.mode == "sampled":
+                norm = np.linalg.norm(tr.sample_x, axis=-1)
+                ax.semilogy(tr.sample_t, np.maximum(norm, 1e-17), "o", ms=3, label=label + " at $t_j$")
+            else:
+                ax.semilogy(tr.t, tr.norm, label=label)
+        ax.set_xlabel("$t$")
+        ax.set_ylabel("$|x(t)|$")
+        ax.set_ylim(1e-17, 5)
+        ax.set_xlim(0, max(r.trajectory.t[-1] for r in runs))
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(frameon=False, loc="center right")
+        ax.set_title("Brockett integrator, $\\varepsilon = 1$")
+        _save(fig, path)
+
+
 def _rate_text(rate: float) -> str:
     return "reaches 0 at t = eps" if math.isinf(rate) else f"{rate:.3f}"
 
@@ -131,7 +156,7 @@ def write_table(runs: list[PaperRun], out: Path) -> tuple[Path, Path]:
             writer.writerow(header)
             writer.writerows(rows)
     lines = [
-        "| " + " | ".join(header) + " |",
+        "| " + " | ".join(h.replace("|", "\\|") for h in header) + " |",
         "|" + "---|" * len(header),
     ]
     for r, row in zip(runs, rows):
@@ -153,6 +178,8 @@ def write_paper(out, *, t_final: float = 20.0) -> dict:
         plot_3d(run, out / f"{stem}_3d.png")
         written[f"{stem}_states"] = out / f"{stem}_states.png"
         written[f"{stem}_3d"] = out / f"{stem}_3d.png"
+    plot_decay(runs, out / "decay.png")
+    written["decay"] = out / "decay.png"
     csv_path, md_path = write_table(runs, out)
     written["table_csv"], written["table_md"] = csv_path, md_path
     return written

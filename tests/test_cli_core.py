@@ -66,7 +66,7 @@ def test_paper_writes_figures_and_table(tmp_path):
     result = run_cli("paper", "--out", str(tmp_path))
     assert result.returncode == 0, result.stderr
     pngs = sorted(p.name for p in tmp_path.glob("*.png"))
-    assert len(pngs) == 8
+    assert len(pngs) == 9 and "decay.png" in pngs
     for p in tmp_path.glob("*.png"):
         assert p.stat().st_size > 10_000
     rows = list(csv.DictReader(open(tmp_path / "paper_table.csv")))

@@ -1,0 +1,57 @@
+"""``mjosc compare``: controllers on the same seeded starts of a Gymnasium environment."""
+
+from __future__ import annotations
+
+import shlex
+import sys
+
+from mjosc.commands._parse import positive
+from mjosc.errors import MjoscError
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--env", default="mjosc/Unicycle-v0",
+                        help="environment id (default mjosc/Unicycle-v0; also mjosc/RollingDisk-v0, mjosc/DiffDrive-v0)")
+    parser.add_argument("--controllers", default="oscillating,polar,pomet,homogeneous",
+                        help="comma-separated: oscillating, polar, pomet, homogeneous, ppo "
+                             "(default oscillating,polar,pomet,homogeneous)")
+    parser.add_argument("--starts", type=int, default=10, help="number of seeded starts (default 10)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the starts (default 0)")
+    parser.add_argument("--out", required=True, help="output directory for results.csv, summary.md and plots")
+    parser.add_argument("--jobs", type=int, default=None, help="worker processes (default min(2, CPUs))")
+    parser.add_argument("--preset", default=None, help="robot preset for the MuJoCo envs: ideal or realistic")
+    parser.add_argument("--eps", type=float, default=None, help="sampling interval of the env's phase clock (default 1)")
+    parser.add_argument("--max-steps", type=int, default=None, help="episode length in steps (default: the env's)")
+    parser.add_argument("--ppo-policy", default=None,
+                        help="saved PPO policy .zip for the ppo controller (default docs/ppo_unicycle.zip)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def main(args) -> int:
+    from mjosc.compare import compare
+
+    env_kwargs = {}
+    if args.preset is not None:
+        if args.env == "mjosc/Unicycle-v0":
+            raise MjoscError("--preset applies to the MuJoCo envs (mjosc/RollingDisk-v0, mjosc/DiffDrive-v0) only")
+        env_kwargs["preset"] = args.preset
+    if args.eps is not None:
+        env_kwargs["eps"] = positive(args.eps, name="--eps")
+    if args.max_steps is not None:
+        if args.max_steps < 1:
+            raise MjoscError(f"--max-steps must be a positive integer, got {args.max_steps}")
+        env_kwargs["max_episode_steps"] = args.max_steps
+    if args.jobs is not None and args.jobs < 1:
+        raise MjoscError(f"--jobs must be a positive integer, got {args.jobs}")
+    params = {}
+    if args.ppo_policy is not None:
+        params["ppo"] = {"policy": args.ppo_policy}
+    command = "mjosc " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["compare"] else None
+    result = compare(args.env, args.controllers, starts=args.starts, seed=args.seed, out=args.out,
+                     env_kwargs=env_kwargs, controller_params=params, jobs=args.jobs,
+                     progress=not args.quiet, command=command)
+    from mjosc.compare import summary_table
+
+    print(summary_table(result["summary"]))
+    print("wrote " + ", ".join(str(p) for p in result["files"].values()))
+    return 0

@@ -1,0 +1,134 @@
+"""The MuJoCo side shared by ``mjosc/RollingDisk-v0`` and ``mjosc/DiffDrive-v0``.
+
+One step: the action becomes (v, w), the robot's ``command`` writes the actuator
+commands (clipped to its limits), MuJoCo advances ``frame_skip`` physics steps
+(Gymnasium's MuJoCo convention: dt = timestep * frame_skip), and the pose is
+read back from the sensors (never from qpos), the heading unwrapped.  A
+kinematic twin -- the ideal unicycle driven by the same applied (v, w), integrated
+exactly -- runs alongside, so ``info`` shows how far physics departs from the model.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from mjosc import coords
+from mjosc.envs.base import NonholonomicEnv, arc_step
+from mjosc.errors import MjoscError
+from mjosc.robots import make_robot
+
+#: Step length the default frame_skip aims at (s): frame_skip = round(DEFAULT_DT / timestep).
+DEFAULT_DT = 0.02
+#: Action scale when the preset has no limit (the ideal presets): the same as Unicycle-v0.
+DEFAULT_V_MAX = 5.0
+DEFAULT_W_MAX = 6.0
+
+
+class RobotEnv(NonholonomicEnv):
+    """Base of the MuJoCo environments (see :class:`mjosc.envs.rolling_disk.RollingDiskEnv`)."""
+
+    robot_name = ""
+
+    def __init__(
+        self,
+        *,
+        preset: str = "ideal",
+        frame_skip: int | None = None,
+        robot_options: dict | None = None,
+        v_max: float | None = None,
+        w_max: float | None = None,
+        render_size=(480, 480),
+        camera: str = "track",
+        ghost: bool = True,
+        traces: bool = True,
+        **kwargs,
+    ):
+        self.robot = make_robot(self.robot_name, preset=preset, **dict(robot_options or {}))
+        self.preset = preset
+        timestep = self.robot.timestep
+        if frame_skip is None:
+            frame_skip = max(1, round(DEFAULT_DT / timestep))
+        if int(frame_skip) != frame_skip or frame_skip < 1:
+            raise MjoscError(f"frame_skip must be a positive integer, got {frame_skip!r}")
+        self.frame_skip = int(frame_skip)
+        scale_v = v_max if v_max is not None else (self.robot.v_max or DEFAULT_V_MAX)
+        scale_w = w_max if w_max is not None else (self.robot.w_max or DEFAULT_W_MAX)
+        super().__init__(dt=timestep * self.frame_skip, v_max=scale_v, w_max=scale_w, **kwargs)
+        self.render_size = (int(render_size[0]), int(render_size[1]))
+        self.camera = camera
+        self.ghost = bool(ghost)
+        self.traces = bool(traces)
+        self.model = self.robot.model
+        self.data = self.robot.make_data()
+        self._unwrap = coords.HeadingUnwrapper(self.goal[2])
+        self._twin = self.goal.copy()
+        self._twin_path: list[np.ndarray] = []
+        self._badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
+        self._renderer = None  # made on the first render(): no GL context before that
+
+    # -- physics -------------------------------------------------------
+    def _sensed_pose(self) -> np.ndarray:
+        x, y, th = self.robot.read_pose(self.data)
+        return np.array([x, y, self._unwrap(th)])
+
+    def _physics_info(self) -> dict:
+        lateral, longitudinal = self.robot.slip(self.data)
+        twin_goal = coords.to_goal_frame(self._twin, self.goal)
+        return {
+            "lateral_slip": float(lateral),
+            "longitudinal_slip": float(longitudinal),
+            "twin_pose": self._twin.copy(),
+            "twin_brockett": coords.pose_to_brockett(self._twin, self.goal),
+            "twin_pose_error": self.pose_error(twin_goal),
+            "twin_deviation": float(math.hypot(self._pose_now[0] - self._twin[0], self._pose_now[1] - self._twin[1])),
+            "preset": self.preset,
+        }
+
+    def _place(self, pose):
+        mujoco.mj_resetData(self.model, self.data)
+        self.robot.set_pose(self.data, pose)
+        self._unwrap = coords.HeadingUnwrapper(self.goal[2])
+        sensed = self._sensed_pose()
+        self._pose_now = sensed
+        self._twin = np.asarray(pose, float).copy()
+        self._twin_path = [self._twin.copy()]
+        return self._physics_info()
+
+    def _advance(self, v, w):
+        v_applied, w_applied, saturated = self.robot.command(self.data, v, w)
+        mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        self._twin = arc_step(self._twin, v_applied, w_applied, self.dt)
+        self._twin_path.append(self._twin.copy())
+        x, y, th = self.robot.read_pose(self.data)
+        diverged = bool(self.data.warning[self._badqacc].number) or not math.isfinite(x + y + th)
+        if diverged:
+            # MuJoCo reset itself (or blew up): report the last good pose and end the episode
+            pose = self._pose.copy()
+        else:
+            pose = np.array([x, y, self._unwrap(th)])
+        self._pose_now = pose
+        extra = self._physics_info()
+        extra.update(v_applied=v_applied, w_applied=w_applied, robot_saturated=saturated, diverged=diverged)
+        return pose, extra
+
+    # -- rendering -----------------------------------------------------
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            from mjosc.render import RunRenderer
+
+            self._renderer = RunRenderer(self.robot, size=self.render_size, camera=self.camera,
+                                         ghost=self.ghost, traces=self.traces)
+        path = np.array(self._path)
+        return self._renderer.frame(self.data.qpos.copy(), twin_pose=self._twin if self.ghost else None,
+                                    path_mujoco=path, path_twin=np.array(self._twin_path), goal=self.goal)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        super().close()

@@ -1,0 +1,163 @@
+"""Train the PPO baseline on mjosc/Unicycle-v0 and save the policy, its training curve and its seed.
+
+    python scripts/train_ppo.py --steps 200000 --seed 0 --out docs
+
+writes (atomically) into --out:
+  ppo_unicycle.zip        the policy (load with stable_baselines3.PPO.load, or
+                          ``mjosc compare --controllers ppo --ppo-policy ...``)
+  ppo_unicycle_curve.csv  one row per finished training episode: timesteps,
+                          return, length, success (terminated in the tolerance ball)
+  ppo_unicycle_curve.png  return and success rate (moving average) against timesteps
+  ppo_unicycle.json       seed, steps, wall time, hyper-parameters, versions
+
+CPU only (torch is set to the requested number of threads).  Needs the extra:
+pip install 'mjosc[rl]'.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def parse_args(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--steps", type=int, default=200_000, help="total environment steps (default 200000)")
+    p.add_argument("--seed", type=int, default=0, help="seed of PPO, the environments and their starts (default 0)")
+    p.add_argument("--envs", type=int, default=4, help="parallel environments in one process (default 4)")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    p.add_argument("--out", type=Path, default=Path("docs"), help="output directory (default docs)")
+    p.add_argument("--name", default="ppo_unicycle", help="file name stem (default ppo_unicycle)")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    args = p.parse_args(argv)
+    if args.steps <= 0 or args.envs <= 0 or args.threads <= 0:
+        p.error("--steps, --envs and --threads must be positive")
+    return args
+
+
+def _atomic(path: Path, write) -> None:
+    """write(tmp_path) then rename onto path; nothing half-written survives a failure."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def plot_curve(rows, path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    steps = np.array([r["timesteps"] for r in rows], float)
+    returns = np.array([r["return"] for r in rows], float)
+    success = np.array([r["success"] for r in rows], float)
+    window = max(1, min(100, len(rows) // 10))
+    kernel = np.ones(window) / window
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    ax1.plot(steps, returns, ".", ms=2, alpha=0.3, color="tab:blue")
+    if len(rows) >= window:
+        ax1.plot(steps[window - 1:], np.convolve(returns, kernel, "valid"), color="tab:blue")
+        ax2.plot(steps[window - 1:], np.convolve(success, kernel, "valid"), color="tab:green")
+    ax1.set_ylabel("episode return")
+    ax1.set_title(title, fontsize=9)
+    ax2.set_ylabel(f"success rate ({window}-episode mean)")
+    ax2.set_xlabel("environment steps")
+    ax2.set_ylim(-0.02, 1.02)
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, format="png")
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    try:
+        import stable_baselines3
+        import torch
+        from stable_baselines3 import PPO
+        from stable_baselines3.common.callbacks import BaseCallback
+        from stable_baselines3.common.env_util import make_vec_env
+    except ImportError:
+        print("train_ppo: error: needs Stable-Baselines3 and torch: pip install 'mjosc[rl]'", file=sys.stderr)
+        return 2
+    import gymnasium
+    import numpy as np
+
+    import mjosc  # noqa: F401 - registers the environments
+
+    torch.set_num_threads(args.threads)
+    env_id = "mjosc/Unicycle-v0"
+    venv = make_vec_env(env_id, n_envs=args.envs, seed=args.seed)
+    rows: list[dict] = []
+
+    class Curve(BaseCallback):
+        def _on_step(self) -> bool:
+            for done, info in zip(self.locals["dones"], self.locals["infos"]):
+                episode = info.get("episode")
+                if done and episode is not None:
+                    rows.append({
+                        "timesteps": self.num_timesteps,
+                        "return": float(episode["r"]),
+                        "length": int(episode["l"]),
+                        # SB3 marks a time-limit end; any other end is a hold in the tolerance ball
+                        "success": int(not info.get("TimeLimit.truncated", False)),
+                    })
+            return True
+
+    hyper = dict(n_steps=1024, batch_size=256, n_epochs=10, learning_rate=3e-4, gamma=0.99,
+                 gae_lambda=0.95, clip_range=0.2, ent_coef=0.0, policy_kwargs=dict(net_arch=[64, 64]))
+    model = PPO("MlpPolicy", venv, seed=args.seed, device="cpu", verbose=0, **hyper)
+    start = time.perf_counter()
+    model.learn(total_timesteps=args.steps, callback=Curve(), progress_bar=False)
+    wall = time.perf_counter() - start
+
+    stem = args.out / args.name
+    _atomic(stem.with_suffix(".zip"), lambda p: model.save(str(p)))
+
+    def write_csv(p: Path):
+        with open(p, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=["timesteps", "return", "length", "success"])
+            w.writeheader()
+            w.writerows(rows)
+
+    _atomic(stem.parent / f"{args.name}_curve.csv", write_csv)
+    title = f"PPO on {env_id}, seed {args.seed}, {args.steps} steps, {wall:.0f} s wall"
+    _atomic(stem.parent / f"{args.name}_curve.png", lambda p: plot_curve(rows, p, title))
+    meta = {
+        "env": env_id,
+        "seed": args.seed,
+        "steps": args.steps,
+        "n_envs": args.envs,
+        "torch_threads": args.threads,
+        "wall_time_s": round(wall, 1),
+        "episodes": len(rows),
+        "final_success_rate_last100": float(np.mean([r["success"] for r in rows[-100:]])) if rows else 0.0,
+        "hyperparameters": {k: v for k, v in hyper.items()},
+        "command": "python scripts/train_ppo.py " + " ".join(argv if argv is not None else sys.argv[1:]),
+        "versions": {"stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,
+                     "gymnasium": gymnasium.__version__, "python": platform.python_version()},
+    }
+    _atomic(stem.parent / f"{args.name}.json", lambda p: p.write_text(json.dumps(meta, indent=2) + "\n"))
+    if not args.quiet:
+        print(json.dumps({k: meta[k] for k in ("seed", "steps", "wall_time_s", "episodes", "final_success_rate_last100")}))
+        print(f"wrote {stem.with_suffix('.zip')}, {args.name}_curve.csv/.png, {args.name}.json in {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -159,7 +159,7 @@ class RunRenderer:
         quality: ``"fast"`` (default) or ``"pretty"``, see the module docstring.
         ghost: draw the kinematic twin's translucent ghost (default True).
         traces: draw the paths (default True).
-        max_trace_segments: line segments per path at most (default 200); longer
+        max_trace_segments: line segments per path at most (default 120); longer
             paths are thinned evenly in arc length.
         trace_width: line width in pixels (default 2).
 
@@ -175,7 +175,7 @@ class RunRenderer:
         quality: str = "fast",
         ghost: bool = True,
         traces: bool = True,
-        max_trace_segments: int = 200,
+        max_trace_segments: int = 120,
         trace_width: float = 2.0,
     ):
         self._renderer = None  # first, so close() works even if a check below fails
@@ -247,7 +247,7 @@ class RunRenderer:
         scene = self._renderer.scene
         return scene.ngeom + count <= scene.maxgeom
 
-    def _add_path(self, points, rgba) -> None:
+    def _add_path(self, points, rgba, width: float, height: float) -> None:
         points = np.asarray(points, dtype=float)
         if points.ndim != 2 or points.shape[1] < 2:
             raise MjoscError(f"a path must be an (K, 2) or (K, 3) array of x, y[, theta]; got shape {points.shape}")
@@ -256,7 +256,7 @@ class RunRenderer:
         keep = decimate_path(points, self.max_trace_segments)
         xyz = np.zeros((len(keep), 3))
         xyz[:, :2] = points[keep, :2]
-        xyz[:, 2] = _TRACE_HEIGHT
+        xyz[:, 2] = height
         if not np.all(np.isfinite(xyz)):
             raise MjoscError("a path contains NaN or inf; render a run that finished without a MuJoCo reset")
         scene = self._renderer.scene
@@ -274,7 +274,7 @@ class RunRenderer:
         for j in range(count):
             geom = geoms[start + j]
             mujoco.mjv_initGeom(geom, line, zeros, zeros, self._identity, color)
-            mujoco.mjv_connector(geom, line, self.trace_width, xyz[j], xyz[j + 1])
+            mujoco.mjv_connector(geom, line, width, xyz[j], xyz[j + 1])
             geom.emission = 1.0  # the line's own colour, not shaded by the light
         scene.ngeom = start + count
 
@@ -345,10 +345,12 @@ class RunRenderer:
         self._renderer.update_scene(data, camera=self._camera_id, scene_option=self._option)
         # update_scene reset the scene's geoms: everything below is added anew each frame.
         if self.traces:
+            # The twin's line is wider and drawn first: where MuJoCo follows it exactly,
+            # the blue shows as a rim around the orange.
             if path_twin is not None:
-                self._add_path(path_twin, TWIN_PATH_RGBA)
+                self._add_path(path_twin, TWIN_PATH_RGBA, 1.5 * self.trace_width, _TRACE_HEIGHT)
             if path_mujoco is not None:
-                self._add_path(path_mujoco, MUJOCO_PATH_RGBA)
+                self._add_path(path_mujoco, MUJOCO_PATH_RGBA, self.trace_width, 1.5 * _TRACE_HEIGHT)
         if goal is not None:
             self._add_goal(goal)
         if self.ghost and twin_pose is not None:
@@ -356,10 +358,13 @@ class RunRenderer:
         return self._renderer.render()
 
 
-def _open_writer(path: Path, fps: float):
+def _open_writer(path: Path, fps: float, quality: str):
     import imageio.v2 as imageio
 
     if path.suffix.lower() == ".mp4":
+        # x264's "superfast" costs half the CPU of "veryfast" for a larger file (~0.7 MB per
+        # 10 s at 640x480); rendering and encoding share the CPU, so fast videos use it.
+        preset = "superfast" if quality == "fast" else "veryfast"
         return imageio.get_writer(
             path,
             format="FFMPEG",
@@ -370,7 +375,7 @@ def _open_writer(path: Path, fps: float):
             quality=None,
             macro_block_size=1,
             ffmpeg_log_level="error",
-            output_params=["-preset", "veryfast", "-crf", "23", "-movflags", "+faststart"],
+            output_params=["-preset", preset, "-crf", "23", "-movflags", "+faststart"],
         )
     # Pillow's GIF writer; duration is per frame in milliseconds, loop=0 repeats forever.
     return imageio.get_writer(path, format="GIF", mode="I", duration=1000.0 / fps, loop=0)
@@ -481,7 +486,7 @@ def render_run(
     twin_pose = np.asarray(run.twin_pose, dtype=float)
     qpos = np.asarray(run.qpos, dtype=float)
     goal = np.asarray(run.goal, dtype=float)
-    max_segments = 200
+    max_segments = 120
     # Thin the whole paths once (evenly in arc length) so the trail grows without flicker.
     keep_mujoco = decimate_path(pose, max_segments - 2)
     keep_twin = decimate_path(twin_pose, max_segments - 2)
@@ -503,7 +508,7 @@ def render_run(
             traces=traces,
             max_trace_segments=max_segments,
         ) as renderer:
-            writer = _open_writer(temporary, fps)
+            writer = _open_writer(temporary, fps, quality)
             progress = tqdm(
                 total=len(indices), file=sys.stderr, disable=quiet, delay=0.5, unit="frame", desc=f"rendering {path.name}"
             )

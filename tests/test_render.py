@@ -357,3 +357,73 @@ def test_unusable_backend_gives_one_clear_error():
     assert "MUJOCO_GL=vulkan" in message
     for word in ("egl", "osmesa", "glfw", "libegl1", "libosmesa6"):
         assert word in message
+
+
+# -- the real robots and the commands ------------------------------------------
+
+from mjosc.cli import main as cli_main  # noqa: E402
+from mjosc.physics import run_closed_loop  # noqa: E402
+from mjosc.robots import ROBOTS  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def disk_run():
+    return run_closed_loop("disk", start=(1.0, 1.0, 0.5), eps=0.5, duration=1.5)
+
+
+@pytest.mark.parametrize("name", sorted(ROBOTS))
+@pytest.mark.parametrize("camera", ["track", "overview"])
+def test_every_robot_renders_with_ghost_and_traces(name, camera):
+    run = run_closed_loop(name, start=(0.6, 0.4, 0.5), eps=0.5, duration=1.0)
+    i = len(run.t) - 1
+    with render.RunRenderer(run.robot, size=SIZE, camera=camera) as renderer:
+        bare = renderer.frame(run.qpos[i])
+        # The twin is offset on purpose so that its ghost shows beside the robot.
+        offset = run.twin_pose[i] + np.array([0.15, 0.1, 0.4])
+        ghost = renderer.frame(run.qpos[i], twin_pose=offset)
+        traces = renderer.frame(run.qpos[i], path_mujoco=run.pose[: i + 1], path_twin=run.twin_pose[: i + 1])
+    assert len(np.unique(bare.reshape(-1, 3), axis=0)) > 50
+    assert np.any(ghost != bare, axis=-1).sum() > 50
+    assert colour_pixels(traces, TRACE_MUJOCO, tolerance=0) > 10
+    assert colour_pixels(traces, TRACE_TWIN, tolerance=0) > 10
+
+
+def test_disk_run_video(tmp_path, disk_run):
+    out = render.render_run(disk_run, tmp_path / "disk.mp4", fps=10, size=SIZE, quiet=True)
+    video = iio.imread(out, index=None)
+    assert video.shape == (16, SIZE[1], SIZE[0], 3)  # 1.5 s at 10 fps, both ends included
+    assert all(frame.std() > 10 for frame in video)
+    view = video[-1][:, : SIZE[0] - render.panel_width_for(SIZE[0])]
+    assert orange_pixels(view) > 20
+
+
+def cli_exit_code(argv) -> int:
+    """The exit code of ``mjosc ARGV`` (argparse's usage errors exit through SystemExit)."""
+    try:
+        return cli_main(argv)
+    except SystemExit as exc:
+        return exc.code
+
+
+def test_cli_render_bad_input_exits_2_with_one_line(tmp_path, capsys):
+    base = ["render", "--robot", "disk", "--start", "1,1,0.5", "--eps", "0.5", "--duration", "1", "--quiet"]
+    for extra, words in [
+        (["--out", str(tmp_path / "a.mp4"), "--size", "640by480"], "640by480"),
+        (["--out", str(tmp_path / "a.avi")], ".mp4 or .gif"),
+        (["--out", str(tmp_path / "a.mp4"), "--fps", "-3"], "--fps"),
+        (["--out", str(tmp_path / "a.mp4"), "--camera", "sky"], "sky"),
+    ]:
+        assert cli_exit_code(base + extra) == 2
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and words in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_cli_demo_writes_video_and_prints_metrics(tmp_path, capsys):
+    out = tmp_path / "demo.gif"
+    code = cli_main(["demo", "--duration", "1", "--fps", "8", "--size", "320x240", "--out", str(out), "--quiet"])
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert f"wrote {out}" in printed and "9 frames" in printed
+    assert "final |x| (Brockett)" in printed and "converged" in printed
+    assert iio.imread(out, index=None).shape == (9, 240, 320, 3)

@@ -1,0 +1,29 @@
+"""``mjosc demo``: the rolling disk against its kinematic twin, as a video, with the run's metrics.
+
+    mjosc demo                      # writes mjosc_demo.mp4 in the current directory
+    mjosc demo --out demo.gif --size 480x270 --fps 15
+
+The standard run: the ideal rolling disk from (1, 1, 0.5) to the origin, eps = 0.5,
+15 s, sampled mode.  It is ``mjosc render --robot disk --start 1,1,0.5 --eps 0.5
+--duration 15 --out mjosc_demo.mp4``; every option of ``mjosc render`` can change it.
+"""
+
+from __future__ import annotations
+
+from mjosc.commands.render import add_run_arguments, add_video_arguments, report, run_from_args, video_options
+
+DEMO_RUN = {"robot": "disk", "preset": "ideal", "start": "1,1,0.5", "goal": "0,0,0", "eps": "0.5",
+            "duration": "15", "mode": "sampled"}
+DEMO_OUT = "mjosc_demo.mp4"
+
+
+def add_arguments(parser) -> None:
+    add_run_arguments(parser, defaults=DEMO_RUN)
+    add_video_arguments(parser, out_default=DEMO_OUT)
+    parser.add_argument("--json", action="store_true", help="print the run's metrics as JSON after the video")
+
+
+def main(args) -> int:
+    video = video_options(args)
+    run = run_from_args(args)
+    return report(args, run, video)

@@ -1,0 +1,167 @@
+"""``mjosc render``: a MuJoCo run against its kinematic twin, as an MP4 or GIF video.
+
+    mjosc render --robot disk --start 1,1,0.5 --eps 0.5 --duration 10 --out disk.mp4
+    mjosc render --robot diffdrive --preset realistic --start 1,1,0.5 --fit-limits --duration 60 \
+        --camera overview --out turtlebot.mp4
+
+The video shows the MuJoCo robot, a translucent ghost at the kinematic twin's
+pose, both paths (MuJoCo orange, twin blue), the goal (green), and a side panel
+of |x(t)| in Brockett coordinates.  The format follows the suffix of ``--out``
+(``.mp4``: H.264, ``.gif``).  Exit code 0 after a completed run, 1 when MuJoCo
+reset the simulation (the video is still written while the state stayed
+finite), 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+from mjosc.commands._parse import floats, positive
+from mjosc.errors import MjoscError
+
+CAMERAS = ("track", "overview")
+QUALITY_NAMES = ("fast", "pretty")
+
+
+def add_run_arguments(parser, *, defaults: dict | None = None) -> None:
+    """The run's options (as ``mjosc run``); ``defaults`` makes them optional (``mjosc demo``)."""
+    defaults = defaults or {}
+
+    def option(name, **kwargs):
+        key = name.lstrip("-").replace("-", "_")
+        if key in defaults:
+            kwargs["default"] = defaults[key]
+        elif kwargs.get("default") is None and not kwargs.get("optional"):
+            kwargs["required"] = True
+        kwargs.pop("optional", None)
+        if kwargs.get("default") is not None:
+            kwargs["help"] = f"{kwargs['help']} (default {kwargs['default']})"
+        parser.add_argument(name, **kwargs)
+
+    option("--robot", choices=("disk", "diffdrive"), help="which MuJoCo robot")
+    option("--preset", default="ideal", choices=("ideal", "realistic"), help="contact and actuator settings")
+    option("--start", metavar="X,Y,TH", help="start pose in the world frame")
+    option("--goal", default="0,0,0", metavar="X,Y,TH", help="goal pose")
+    option("--eps", optional=True, help="sampling interval in seconds (required unless --fit-limits)")
+    option("--gamma", default="1", help="Lyapunov scale, V = gamma |x|^2 / 2")
+    option("--duration", help="simulated time in seconds")
+    option("--mode", default="sampled", choices=("sampled", "classical"),
+           help="gains frozen at sampling instants or re-evaluated continuously")
+    parser.add_argument("--branch", default=None, choices=("+", "-", "min"),
+                        help="amplitude root (default: min sampled, + classical)")
+    parser.add_argument("--chassis", default=None, choices=("free", "planar"),
+                        help="diffdrive chassis (default planar for ideal, free for realistic)")
+    parser.add_argument("--fit-limits", action="store_true",
+                        help="choose gamma and eps so that the predicted peaks of |v|, |w| stay within the robot's limits")
+
+
+def add_video_arguments(parser, *, out_default: str | None = None) -> None:
+    if out_default is None:
+        parser.add_argument("--out", required=True, metavar="FILE", help="video file: .mp4 (H.264) or .gif")
+    else:
+        parser.add_argument("--out", default=out_default, metavar="FILE",
+                            help=f"video file: .mp4 (H.264) or .gif (default {out_default})")
+    parser.add_argument("--fps", default="30", help="frames per second (default 30)")
+    parser.add_argument("--size", default="640x480", metavar="WxH", help="video size in pixels (default 640x480)")
+    parser.add_argument("--camera", default="track", choices=CAMERAS,
+                        help="track follows the robot, overview is fixed (default track)")
+    parser.add_argument("--quality", default="fast", choices=QUALITY_NAMES,
+                        help="fast: no shadows, reflections or multisampling (default); pretty: all three")
+    parser.add_argument("--no-panel", action="store_true", help="leave out the |x(t)| side panel")
+    parser.add_argument("--no-ghost", action="store_true", help="leave out the kinematic twin's ghost")
+    parser.add_argument("--no-traces", action="store_true", help="leave out the paths")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def add_arguments(parser) -> None:
+    add_run_arguments(parser)
+    add_video_arguments(parser)
+    parser.add_argument("--json", action="store_true", help="print the run's metrics as JSON after the video")
+
+
+def video_options(args) -> dict:
+    """Check the video options before the simulation, so bad input fails at once."""
+    from mjosc import render
+
+    out = render.check_video_path(args.out)
+    size = render.parse_size(args.size)
+    fps = positive(floats(args.fps, name="--fps", length=1)[0], name="--fps")
+    return dict(out=out, size=size, fps=fps)
+
+
+def run_from_args(args):
+    """The closed-loop run the options describe (mirrors ``mjosc run``)."""
+    from mjosc.physics import choose_gamma_eps, run_closed_loop
+    from mjosc.robots import make_robot
+
+    start = floats(args.start, name="--start", length=3)
+    goal = floats(args.goal, name="--goal", length=3)
+    duration = positive(floats(args.duration, name="--duration", length=1)[0], name="--duration")
+    options = {}
+    if args.chassis is not None:
+        if args.robot != "diffdrive":
+            raise MjoscError("--chassis applies to --robot diffdrive only; drop it for the disk")
+        options["chassis"] = args.chassis
+    robot = make_robot(args.robot, preset=args.preset, **options)
+    if args.fit_limits:
+        if robot.v_max is None or robot.w_max is None:
+            raise MjoscError(f"--fit-limits needs speed limits; the {args.preset} {args.robot} has none: "
+                             "use --preset realistic")
+        choice = choose_gamma_eps(start, goal, v_max=robot.v_max, w_max=robot.w_max, branch=args.branch or "min")
+        eps, gamma = choice.eps, choice.gamma
+    else:
+        if args.eps is None:
+            raise MjoscError("--eps is required (or give --fit-limits to choose it from the robot's limits)")
+        eps = positive(floats(args.eps, name="--eps", length=1)[0], name="--eps")
+        gamma = positive(floats(args.gamma, name="--gamma", length=1)[0], name="--gamma")
+    return run_closed_loop(robot, start=start, goal=goal, eps=eps, duration=duration, mode=args.mode,
+                           gamma=gamma, branch=args.branch, progress=not args.quiet)
+
+
+def render_from_args(args, run, video: dict):
+    from mjosc import render
+
+    started = time.perf_counter()
+    path = render.render_run(
+        run,
+        video["out"],
+        fps=video["fps"],
+        size=video["size"],
+        camera=args.camera,
+        quality=args.quality,
+        ghost=not args.no_ghost,
+        traces=not args.no_traces,
+        panel=not args.no_panel,
+        quiet=args.quiet,
+    )
+    frames = len(render.frame_times(run.t[-1] - run.t[0], video["fps"]))
+    width, height = video["size"]
+    print(f"wrote {path.resolve()} ({frames} frames, {width}x{height}, {video['fps']:g} fps, "
+          f"{args.quality}, rendered in {time.perf_counter() - started:.1f} s)")
+    return path
+
+
+def report(args, run, video: dict) -> int:
+    """Render the run (unless its state blew up), print its metrics; the exit code."""
+    import numpy as np
+
+    finite = bool(np.all(np.isfinite(run.qpos)) and np.all(np.isfinite(run.twin_pose)))
+    if finite:
+        render_from_args(args, run, video)
+    if args.json:
+        print(json.dumps(run.metrics, indent=2))
+    else:
+        print(run.summary())
+    if run.failure:
+        written = "the video shows it" if finite else f"no video written to {video['out']}"
+        print(f"the run failed: MuJoCo reset the simulation or the state became non-finite ({written})",
+              file=sys.stderr)
+    return 1 if run.failure else 0
+
+
+def main(args) -> int:
+    video = video_options(args)
+    run = run_from_args(args)
+    return report(args, run, video)

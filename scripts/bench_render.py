@@ -1,0 +1,82 @@
+"""Benchmark: wall time of a comparison video (the target: a 10 s, 30 fps, 640x480
+``--quality fast`` video in under 8 s on a 2-core CPU-only machine).
+
+Runs the rolling disk's closed loop once (timed separately: "simulation"), then
+for each quality renders the whole video with :func:`mjosc.render.render_run`
+(GL context, ghost, traces, goal, side panel, H.264 encoding and the atomic
+rename all included: "video"), and times single frames of the same scene with
+nothing added ("bare frame") and with ghost, traces and goal ("frame").
+
+    python scripts/bench_render.py [--duration 10] [--fps 30] [--size 640x480] [--qualities fast,pretty]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import mjosc  # noqa: F401  (chooses MUJOCO_GL before mujoco is imported)
+from mjosc import render
+from mjosc.physics import run_closed_loop
+
+
+def frame_ms(renderer, run, index, repeat, **overlays) -> float:
+    """Best-of-``repeat`` milliseconds for one frame (after one warm-up frame)."""
+    renderer.frame(run.qpos[index], **overlays)
+    best = float("inf")
+    for _ in range(repeat):
+        start = time.perf_counter()
+        renderer.frame(run.qpos[index], **overlays)
+        best = min(best, time.perf_counter() - start)
+    return 1e3 * best
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", default="disk", help="robot name (default disk)")
+    parser.add_argument("--duration", type=float, default=10.0, help="video length in seconds (default 10)")
+    parser.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
+    parser.add_argument("--size", default="640x480", help="video size WIDTHxHEIGHT (default 640x480)")
+    parser.add_argument("--qualities", default="fast,pretty", help="comma-separated qualities (default fast,pretty)")
+    parser.add_argument("--camera", default="track", help="camera (default track)")
+    parser.add_argument("--no-panel", action="store_true", help="leave out the side panel")
+    parser.add_argument("--eps", type=float, default=0.5, help="sampling interval of the run (default 0.5)")
+    args = parser.parse_args()
+    size = render.parse_size(args.size)
+
+    start = time.perf_counter()
+    run = run_closed_loop(args.robot, start=(1.0, 1.0, 0.5), eps=args.eps, duration=args.duration)
+    simulation = time.perf_counter() - start
+    frames = len(render.frame_times(run.t[-1] - run.t[0], args.fps))
+    print(f"{args.robot}: {args.duration:g} s run, eps {args.eps:g}, simulation {simulation:.2f} s "
+          f"(run_closed_loop, not part of the video times below)")
+    print(f"video: {frames} frames, {size[0]}x{size[1]}, {args.fps:g} fps, camera {args.camera}, "
+          f"panel {'off' if args.no_panel else 'on'}")
+    print(f"{'quality':8s} {'video [s]':>10s} {'per frame [ms]':>15s} {'bare frame [ms]':>16s} {'frame [ms]':>11s}")
+    view_width = size[0] if args.no_panel else size[0] - render.panel_width_for(size[0])
+    middle = len(run.t) // 2
+    overlays = dict(
+        twin_pose=run.twin_pose[middle],
+        path_mujoco=run.pose[: middle + 1],
+        path_twin=run.twin_pose[: middle + 1],
+        goal=run.goal,
+    )
+    with tempfile.TemporaryDirectory() as folder:
+        for quality in args.qualities.split(","):
+            out = Path(folder) / f"bench_{quality}.mp4"
+            start = time.perf_counter()
+            render.render_run(run, out, fps=args.fps, size=size, camera=args.camera, quality=quality,
+                              panel=not args.no_panel, quiet=True)
+            video = time.perf_counter() - start
+            repeat = 20 if quality == "fast" else 5
+            with render.RunRenderer(run.robot, size=(view_width, size[1]), camera=args.camera,
+                                    quality=quality) as renderer:
+                bare = frame_ms(renderer, run, middle, repeat)
+                full = frame_ms(renderer, run, middle, repeat, **overlays)
+            print(f"{quality:8s} {video:10.2f} {1e3 * video / frames:15.1f} {bare:16.1f} {full:11.1f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -59,7 +59,7 @@
         </default>
       </default>
       <default class="wheel_motor">
-        <velocity kv="2"/>
+        <velocity kv="0.3"/>
       </default>
     </default>
   </default>

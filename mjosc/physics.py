@@ -8,8 +8,8 @@ re-evaluated in classical mode) -> u(t) -> (v, w) -> clipped actuator commands
 Timing contract
 ---------------
 * Physics steps of ``robot.timestep``; eps must be a whole number of steps.
-* The command is held over a control period of ``control_dt`` (default 2 ms,
-  i.e. a 500 Hz controller, rounded to whole steps) and evaluated at the
+* The command is held over a control period of ``control_dt`` (the preset's:
+  2 ms for "ideal", 10 ms for "realistic"; rounded to whole steps) and evaluated at the
   period's midpoint, so the held value is a second-order approximation of
   u(t).  Holding lets MuJoCo step a whole period in one ``mj_step(m, d,
   nstep)`` call: in sampled mode u(t) over an interval is an explicit function
@@ -17,6 +17,10 @@ Timing contract
   operations per period in Python.
 * Records (``qpos``, poses, commands) are taken at ``record_hz``, on period
   boundaries, plus the final state.
+* A period is stepped as ``mj_step2``, ``mj_step(nstep - 1)``, ``mj_step1``:
+  bitwise the same physics as ``nstep`` calls of ``mj_step``, but the sensors
+  read at the next period describe the current state (after a plain
+  ``mj_step``, ``sensordata`` lags the state by one step).
 
 The kinematic twin is the ideal unicycle, simulated exactly: the Brockett
 closed form on each interval (:func:`mjosc.simulate`) and the exact map back to
@@ -57,6 +61,7 @@ METRIC_KEYS = (
     "converged",
 )
 
+_PI = math.pi
 _TWO_PI = 2.0 * math.pi
 
 
@@ -87,6 +92,8 @@ class RunRecord:
     metrics: dict
     branch: str = "+"
     interval_prediction_error: np.ndarray = field(default=None, repr=False)
+    failure: str | None = None
+    warning_messages: list = field(default_factory=list)
 
     def summary(self) -> str:
         """A readable multi-line summary of the metrics."""
@@ -94,17 +101,24 @@ class RunRecord:
         lines = [
             f"{self.robot.name} ({self.preset}), mode {self.mode}, eps {self.eps:g}, gamma {self.gamma:g}, "
             f"start {_fmt(self.start)} -> goal {_fmt(self.goal)}, {self.t[-1]:g} s",
-            f"  final pose error       {m['final_pose_error']['position']:.3g} m, {m['final_pose_error']['heading']:.3g} rad",
-            f"  final |x| (Brockett)   {m['final_brockett_norm']:.3g}",
-            f"  max deviation vs twin  {m['max_deviation']['position']:.3g} m, {m['max_deviation']['heading']:.3g} rad",
-            f"  interval prediction    max {m['interval_prediction_error_max']:.3g} m, rms {m['interval_prediction_error_rms']:.3g} m",
-            f"  lateral slip           rms {m['lateral_slip_rms']:.3g} m/s, max {m['lateral_slip_max']:.3g} m/s",
-            f"  longitudinal slip      rms {m['longitudinal_slip_rms']:.3g} m/s",
+            f"  final pose error       {_g(m['final_pose_error']['position'])} m, {_g(m['final_pose_error']['heading'])} rad",
+            f"  final |x| (Brockett)   {_g(m['final_brockett_norm'])}",
+            f"  max deviation vs twin  {_g(m['max_deviation']['position'])} m, {_g(m['max_deviation']['heading'])} rad",
+            f"  interval prediction    max {_g(m['interval_prediction_error_max'])} m, "
+            f"rms {_g(m['interval_prediction_error_rms'])} m",
+            f"  lateral slip           rms {_g(m['lateral_slip_rms'])} m/s, max {_g(m['lateral_slip_max'])} m/s",
+            f"  longitudinal slip      rms {_g(m['longitudinal_slip_rms'])} m/s",
             f"  saturated              {100 * m['saturation_fraction']:.1f} % of the time",
             f"  MuJoCo warnings        {m['warnings'] or 'none'}",
             f"  converged              {'yes' if m['converged'] else 'NO'}",
         ]
+        if self.failure:
+            lines.append(f"  FAILED: {self.failure} at t = {self.t[-1]:g} s; " + "; ".join(self.warning_messages[:3]))
         return "\n".join(lines)
+
+
+def _g(value) -> str:
+    return "n/a" if value is None else f"{value:.3g}"
 
 
 def _fmt(p) -> str:
@@ -163,7 +177,7 @@ def run_closed_loop(
     branch: str | None = None,
     record_hz: float = 100.0,
     progress: bool = False,
-    control_dt: float = 2e-3,
+    control_dt: float | None = None,
     tol_position: float = 0.01,
     tol_heading: float = 0.02,
     robot_options: dict | None = None,
@@ -185,7 +199,8 @@ def run_closed_loop(
         :class:`mjosc.OscillatingFeedback` ("min" sampled, "+" classical).
     record_hz: recording rate (default 100 Hz).
     progress: show a tqdm bar on stderr.
-    control_dt: controller period (default 2 ms), rounded to whole steps.
+    control_dt: controller period, rounded to whole steps (default: the preset's,
+        2 ms for "ideal", 10 ms = a 100 Hz controller for "realistic").
     tol_position, tol_heading: ``converged`` needs the final pose error within
         these (m, rad), no MuJoCo warning and a finite state.
     robot_options: keyword options for :func:`mjosc.robots.make_robot` when a name is given.
@@ -201,7 +216,7 @@ def run_closed_loop(
     mode = check_mode(mode)
     gamma = _positive(gamma, "gamma")
     record_hz = _positive(record_hz, "record_hz")
-    control_dt = _positive(control_dt, "control_dt")
+    control_dt = robot.control_dt if control_dt is None else _positive(control_dt, "control_dt")
     start = _as_pose(start, "start")
     goal = _as_pose(goal, "goal")
     feedback = _feedback(eps, gamma, mode, branch)
@@ -241,12 +256,13 @@ def run_closed_loop(
     w_max = math.inf if robot.w_max is None else robot.w_max
     sensordata = data.sensordata
     ctrl = data.ctrl
-    step = mujoco.mj_step
-    atan2, sin, cos = math.atan2, math.sin, math.cos
+    step, step1, step2 = mujoco.mj_step, mujoco.mj_step1, mujoco.mj_step2
+    atan2, sin, cos, floor = math.atan2, math.sin, math.cos, math.floor
+    sampled = mode == "sampled"
     badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
     # Per-period logs (Python lists: appending floats is the cheapest thing Python does).
-    seg_len, seg_u1, seg_u2, seg_v, seg_w, seg_va, seg_wa = [], [], [], [], [], [], []
+    seg_log = []  # per control period: (steps, u1, u2, v, w, v_applied, w_applied)
     seg_rows = []  # sensordata rows at period starts, for slip
     rec_step, rec_qpos, rec_pose, rec_cmd, rec_app = [], [], [], [], []
     interval_x, interval_first_seg = [], []
@@ -256,6 +272,10 @@ def run_closed_loop(
     failed = None
     n_intervals = -(-total_steps // steps_per_interval)
     bar = None
+    messages: list[str] = []
+    previous_handler = mujoco.get_mju_user_warning()
+    # Collect MuJoCo's warnings for the record instead of printing them and writing MUJOCO_LOG.TXT.
+    mujoco.set_mju_user_warning(messages.append)
     if progress:
         from tqdm import tqdm
 
@@ -266,6 +286,7 @@ def run_closed_loop(
             n1 = min(total_steps, n0 + steps_per_interval)
             starts, lengths = _segments(n0, n1, period, record_every)
             t_mid = (starts + 0.5 * lengths) * dt
+            t_mid_l = t_mid.tolist()
             recflag = (starts % record_every == 0).tolist()
             lengths_l = lengths.tolist()
             if mode == "sampled":
@@ -273,58 +294,58 @@ def run_closed_loop(
                 gains = feedback.gains(xb)
                 U = control_from_gains(t_mid, gains, eps, 2)
                 U1, U2 = U[:, 0].tolist(), U[:, 1].tolist()
-            interval_first_seg.append(len(seg_len))
+            interval_first_seg.append(len(seg_log))
+            starts_l = starts.tolist()
             for i, nstep in enumerate(lengths_l):
-                s = sensordata
-                px, py = s[pa], s[pa + 1]
-                qw, qx, qy, qz = s[qa], s[qa + 1], s[qa + 2], s[qa + 3]
-                yaw = atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)) - gth
-                d = yaw - th
-                th += d - _TWO_PI * math.floor((d + math.pi) / _TWO_PI)
+                row = sensordata.tolist()  # one conversion; list indexing is cheap
+                px, py = row[pa], row[pa + 1]
+                qw, qx, qy, qz = row[qa], row[qa + 1], row[qa + 2], row[qa + 3]
+                d = atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)) - gth - th
+                th += d - _TWO_PI * floor((d + _PI) / _TWO_PI)
                 dx, dy = px - gx, py - gy
                 xg = cg * dx + sg * dy
                 yg = cg * dy - sg * dx
                 ct, st = cos(th), sin(th)
                 across = xg * st - yg * ct
-                if mode == "sampled":
-                    u1, u2 = U1[i], U2[i]
+                if sampled:
+                    u1 = U1[i]
+                    u2 = U2[i]
                 else:
                     along = xg * ct + yg * st
-                    xb = (th, along, 2.0 * across - th * along)
-                    g = brockett_gains(xb, eps, branch=branch, V=feedback.V)
-                    uu = control_from_gains(float(t_mid[i]), g, eps, 2)
+                    g = brockett_gains((th, along, 2.0 * across - th * along), eps, branch=branch, V=feedback.V)
+                    uu = control_from_gains(t_mid_l[i], g, eps, 2)
                     u1, u2 = float(uu[0]), float(uu[1])
                 if i == 0:
-                    interval_x.append((th, xg * ct + yg * st, 2.0 * across - th * (xg * ct + yg * st)))
+                    along = xg * ct + yg * st
+                    interval_x.append((th, along, 2.0 * across - th * along))
                 v = u2 + across * u1
-                w = u1
                 va = v_max if v > v_max else (-v_max if v < -v_max else v)
-                wa = w_max if w > w_max else (-w_max if w < -w_max else w)
+                wa = w_max if u1 > w_max else (-w_max if u1 < -w_max else u1)
                 ctrl[0] = m00 * va + m01 * wa
                 ctrl[1] = m10 * va + m11 * wa
                 if recflag[i]:
-                    rec_step.append(nsteps_done)
+                    rec_step.append(starts_l[i])
                     rec_qpos.append(data.qpos.copy())
                     rec_pose.append((px, py, th + gth))
-                    rec_cmd.append((v, w))
+                    rec_cmd.append((v, u1))
                     rec_app.append((va, wa))
-                seg_rows.append(s.copy())
-                seg_len.append(nstep)
-                seg_u1.append(u1)
-                seg_u2.append(u2)
-                seg_v.append(v)
-                seg_w.append(w)
-                seg_va.append(va)
-                seg_wa.append(wa)
-                step(model, data, nstep)
-                nsteps_done += nstep
-            if data.warning[badqacc].number or not np.all(np.isfinite(data.qpos)):
+                seg_rows.append(row)
+                seg_log.append((nstep, u1, u2, v, u1, va, wa))
+                # step2 + (n - 1) steps + step1 == n mj_steps (bitwise), but leaves the
+                # sensors in sync with the state (after a plain mj_step they lag one step)
+                step2(model, data)
+                if nstep > 1:
+                    step(model, data, nstep - 1)
+                step1(model, data)
+            nsteps_done = n1
+            if data.warning[badqacc].number or not math.isfinite(px + py + th):
                 failed = "MuJoCo reset the simulation after a bad acceleration" if data.warning[badqacc].number \
                     else "the state became non-finite"
                 break
             if bar is not None:
                 bar.update(1)
     finally:
+        mujoco.set_mju_user_warning(previous_handler)
         if bar is not None:
             bar.close()
 
@@ -364,26 +385,29 @@ def run_closed_loop(
     twin_pose = brockett_to_pose(twin_brockett, goal)
 
     # Per-interval prediction from MuJoCo's own state with the same (held) control.
-    seg_len_a = np.array(seg_len, float) * dt
-    u1a, u2a = np.array(seg_u1), np.array(seg_u2)
-    errors = []
+    log = np.array(seg_log, float).reshape(-1, 7)
+    seg_len_a = log[:, 0] * dt
+    u1a, u2a = log[:, 1], log[:, 2]
+    predicted, measured = [], []
     n_full = len(interval_first_seg) if failed is None else len(interval_first_seg) - 1
-    bounds = interval_first_seg + [len(seg_len)]
+    bounds = interval_first_seg + [len(seg_log)]
     for j in range(n_full):
         a, b = bounds[j], bounds[j + 1]
         if abs(seg_len_a[a:b].sum() - eps) > 0.5 * dt:
             continue  # a last, partial interval
-        predicted = _propagate_held(np.array(interval_x[j]), u1a[a:b], u2a[a:b], seg_len_a[a:b])
-        p_pred = brockett_to_pose(predicted, goal)
-        p_meas = brockett_to_pose(np.array(interval_x[j + 1]), goal)
-        errors.append(math.hypot(*(p_pred[:2] - p_meas[:2])))
-    errors = np.array(errors, float)
+        predicted.append(_propagate_held(np.array(interval_x[j]), u1a[a:b], u2a[a:b], seg_len_a[a:b]))
+        measured.append(interval_x[j + 1])
+    if predicted and finite:
+        gap = brockett_to_pose(np.array(predicted)) - brockett_to_pose(np.array(measured, float))
+        errors = np.hypot(gap[:, 0], gap[:, 1])
+    else:
+        errors = np.zeros(0)
 
-    rows = np.array(seg_rows) if seg_rows else np.zeros((0, model.nsensordata))
+    rows = np.array(seg_rows, float).reshape(-1, model.nsensordata)
     lateral, longitudinal = robot.slip_arrays(rows)
     weights = seg_len_a / seg_len_a.sum() if len(seg_len_a) else seg_len_a
     lon_sq = np.mean(np.asarray(longitudinal).reshape(len(weights), -1) ** 2, axis=1) if len(weights) else weights
-    saturated = (np.array(seg_v) != np.array(seg_va)) | (np.array(seg_w) != np.array(seg_wa))
+    saturated = (log[:, 3] != log[:, 5]) | (log[:, 4] != log[:, 6])
 
     warnings = _warning_counts(data)
     if not finite:
@@ -412,7 +436,7 @@ def run_closed_loop(
         robot=robot, preset=robot.preset, eps=eps, mode=mode, gamma=gamma, start=start, goal=goal,
         t=t, qpos=qpos, pose=pose, twin_pose=twin_pose, brockett=brock, twin_brockett=twin_brockett,
         command=np.array(rec_cmd, float), applied=np.array(rec_app, float), metrics=metrics,
-        branch=branch, interval_prediction_error=errors,
+        branch=branch, interval_prediction_error=errors, failure=failed, warning_messages=messages,
     )
 
 

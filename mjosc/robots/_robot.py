@@ -60,6 +60,7 @@ class Robot:
     model: mujoco.MjModel of the scene (floor, light, cameras "track" and "overview").
     timestep: physics step (s).
     v_max, w_max: command limits (m/s, rad/s); None means unlimited.
+    control_dt: the preset's controller period (s): the command is held that long.
     ctrl_matrix: (nu, 2) with ctrl = ctrl_matrix @ (v, w).
     """
 
@@ -84,6 +85,7 @@ class Robot:
         self._apply_preset(model, params)
         self.model = model
         self.timestep = float(model.opt.timestep)
+        self.control_dt = float(params["control_dt"])
         self.ctrl_matrix = np.asarray(self._ctrl_matrix(), float)
         self._set_actuator_limits(model)
         self.pos_adr = self._sensor_adr("axle_pos")

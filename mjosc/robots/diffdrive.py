@@ -11,9 +11,14 @@ Presets
 ==========  ==========  ========  ===================  ========  ==========================
 preset      timestep    friction  contact solref       kv        limits v, w
 ==========  ==========  ========  ===================  ========  ==========================
-ideal       0.5 ms      20        direct -1e6 -3000    2         none
+ideal       0.5 ms      20        direct -1e6 -3000    0.3       none
 realistic   2 ms        1         0.02 1 (MuJoCo's)    0.5       0.22 m/s, 2.84 rad/s (Burger)
 ==========  ==========  ========  ===================  ========  ==========================
+
+The ideal preset uses the planar-locked chassis by default, the realistic one
+the free chassis (``chassis=`` overrides).  kv is the wheel servo's gain
+(N m s/rad); a stiffer servo yanks the wheels at the interval ends, where v and
+w jump, and makes them slip.
 
 Commands: wheel rates ``(left, right) = ((v - w b/2) / r, (v + w b/2) / r)``;
 with limits, the wheels' ``ctrlrange`` is the image of the (v, w) box.
@@ -32,6 +37,8 @@ from mjosc.errors import MjoscError
 from mjosc.robots._robot import Robot, check_pose
 
 CHASSIS = ("free", "planar")
+# The ideal preset follows the kinematic model, which a pitching chassis cannot do at small eps.
+DEFAULT_CHASSIS = {"ideal": "planar", "realistic": "free"}
 
 
 class DiffDrive(Robot):
@@ -40,18 +47,21 @@ class DiffDrive(Robot):
     Parameters (keyword-only)
     -------------------------
     preset: "ideal" (default) or "realistic" (see the module's table).
-    chassis: "free" (default, free joint) or "planar" (no pitch or roll).
+    chassis: "free" (free joint) or "planar" (no pitch or roll); default "planar"
+        for the ideal preset, "free" for the realistic one.
     timestep: override the preset's physics step (s).
     v_max, w_max: override the preset's command limits (None = unlimited).
     """
 
     name = "diffdrive"
     PRESET_TABLE = {
-        "ideal": dict(timestep=5e-4, friction=20.0, solref=(-1e6, -3000.0), kv=2.0, v_max=None, w_max=None),
-        "realistic": dict(timestep=2e-3, friction=1.0, solref=(0.02, 1.0), kv=0.5, v_max=0.22, w_max=2.84),
+        "ideal": dict(timestep=5e-4, friction=20.0, solref=(-1e6, -3000.0), kv=0.3, v_max=None, w_max=None, control_dt=2e-3),
+        "realistic": dict(timestep=2e-3, friction=1.0, solref=(0.02, 1.0), kv=0.5, v_max=0.22, w_max=2.84, control_dt=1e-2),
     }
 
-    def __init__(self, *, preset: str = "ideal", chassis: str = "free", **options):
+    def __init__(self, *, preset: str = "ideal", chassis: str | None = None, **options):
+        if chassis is None:
+            chassis = DEFAULT_CHASSIS.get(preset, "free")
         if chassis not in CHASSIS:
             raise MjoscError(f"unknown chassis {chassis!r}; choose one of {', '.join(CHASSIS)}")
         self.chassis = chassis

@@ -50,9 +50,9 @@ class RollingDisk(Robot):
     scene_file = "scene_rolling_disk.xml"
     PRESET_TABLE = {
         "ideal": dict(timestep=5e-4, friction=20.0, solref=(-1e6, -3000.0), kv_drive=30.0, kv_steer=20.0,
-                      v_max=None, w_max=None),
+                      v_max=None, w_max=None, control_dt=2e-3),
         "realistic": dict(timestep=2e-3, friction=1.0, solref=(0.02, 1.0), kv_drive=30.0, kv_steer=20.0,
-                          v_max=2.0, w_max=8.0),
+                          v_max=2.0, w_max=8.0, control_dt=1e-2),
     }
 
     def _apply_preset(self, model: mujoco.MjModel, params: dict) -> None:

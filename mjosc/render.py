@@ -147,6 +147,30 @@ def _camera_names(model) -> list[str]:
     return [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(model.ncam)]
 
 
+def fit_camera(model, points, *, azimuth: float = 90.0, elevation: float = -55.0, margin: float = 1.25,
+               min_radius: float = 0.35) -> "mujoco.MjvCamera":
+    """A fixed free camera that frames all ``points`` ((K, 2) or (K, 3) x, y on the floor).
+
+    It looks at the centre of their bounding box from ``azimuth``/``elevation``
+    (degrees; the defaults look north and down, x to the right), far enough that
+    a circle of the box's half-diagonal times ``margin`` (at least ``min_radius``
+    metres) fits the vertical field of view.  This is the ``"fit"`` camera of
+    :func:`render_run`: the whole run in view, and a still background (small GIFs).
+    """
+    xy = np.asarray(points, dtype=float)
+    if xy.ndim != 2 or xy.shape[1] < 2 or len(xy) == 0 or not np.all(np.isfinite(xy[:, :2])):
+        raise MjoscError(f"fit_camera needs finite (K, 2) points, got an array of shape {xy.shape}")
+    low, high = xy[:, :2].min(axis=0), xy[:, :2].max(axis=0)
+    radius = max(margin * 0.5 * float(np.linalg.norm(high - low)), min_radius)
+    camera = mujoco.MjvCamera()
+    camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+    camera.lookat[:] = (*(0.5 * (low + high)), 0.0)
+    camera.azimuth = azimuth
+    camera.elevation = elevation
+    camera.distance = radius / np.tan(np.radians(model.vis.global_.fovy) / 2.0)
+    return camera
+
+
 class RunRenderer:
     """Offscreen renderer of single comparison frames for one robot.
 
@@ -155,7 +179,8 @@ class RunRenderer:
             ``set_pose(data, pose)``), or any object with those two.
         size: ``(width, height)`` in pixels, default ``(640, 480)``.
         camera: name of a camera in the robot's scene, default ``"track"``
-            (follows the robot); ``"overview"`` is fixed.
+            (follows the robot); ``"overview"`` is fixed; or a ``mujoco.MjvCamera``
+            (e.g. from :func:`fit_camera`).
         quality: ``"fast"`` (default) or ``"pretty"``, see the module docstring.
         ghost: draw the kinematic twin's translucent ghost (default True).
         traces: draw the paths (default True).
@@ -171,7 +196,7 @@ class RunRenderer:
         robot,
         *,
         size=(640, 480),
-        camera: str = "track",
+        camera="track",
         quality: str = "fast",
         ghost: bool = True,
         traces: bool = True,
@@ -187,13 +212,17 @@ class RunRenderer:
             raise MjoscError(f"unknown quality {quality!r}; choose one of {', '.join(QUALITIES)}")
         self.quality = quality
         names = _camera_names(model)
-        if camera not in names:
+        if isinstance(camera, mujoco.MjvCamera):
+            self._camera = camera
+        elif camera in names:
+            self._camera = names.index(camera)
+        else:
             raise MjoscError(
                 f"camera {camera!r} is not in the scene of robot {getattr(robot, 'name', '?')!r}; "
                 f"choose one of {', '.join(n for n in names if n) or '(the scene has no named camera)'}"
+                " (render_run also takes 'fit')"
             )
         self.camera = camera
-        self._camera_id = names.index(camera)
         self.ghost = bool(ghost)
         self.traces = bool(traces)
         self.max_trace_segments = int(max_trace_segments)
@@ -342,13 +371,13 @@ class RunRenderer:
         data = self._data
         data.qpos[:] = qpos
         mujoco.mj_forward(self.model, data)
-        self._renderer.update_scene(data, camera=self._camera_id, scene_option=self._option)
+        self._renderer.update_scene(data, camera=self._camera, scene_option=self._option)
         # update_scene reset the scene's geoms: everything below is added anew each frame.
         if self.traces:
             # The twin's line is wider and drawn first: where MuJoCo follows it exactly,
             # the blue shows as a rim around the orange.
             if path_twin is not None:
-                self._add_path(path_twin, TWIN_PATH_RGBA, 1.5 * self.trace_width, _TRACE_HEIGHT)
+                self._add_path(path_twin, TWIN_PATH_RGBA, self.trace_width + 2.0, _TRACE_HEIGHT)
             if path_mujoco is not None:
                 self._add_path(path_mujoco, MUJOCO_PATH_RGBA, self.trace_width, 1.5 * _TRACE_HEIGHT)
         if goal is not None:
@@ -422,7 +451,7 @@ def render_run(
     *,
     fps: float = 30,
     size=(640, 480),
-    camera: str = "track",
+    camera="track",
     quality: str = "fast",
     ghost: bool = True,
     traces: bool = True,
@@ -439,7 +468,9 @@ def render_run(
             run's duration inclusive, each showing the nearest recorded sample.
         size: ``(width, height)`` of the whole video frame (default 640x480); with
             the panel, the 3D view takes the left part.  MP4 needs both even.
-        camera: ``"track"`` (default) or ``"overview"`` (any camera of the scene).
+        camera: ``"track"`` (default, follows the robot), ``"overview"`` (any camera
+            of the scene), or ``"fit"``: a fixed camera framing both whole paths and
+            the goal (:func:`fit_camera`).
         quality: ``"fast"`` (default) or ``"pretty"``.
         ghost, traces, panel: draw the twin's ghost, both paths, and the side panel
             of |x(t)| (all default True).
@@ -486,6 +517,8 @@ def render_run(
     twin_pose = np.asarray(run.twin_pose, dtype=float)
     qpos = np.asarray(run.qpos, dtype=float)
     goal = np.asarray(run.goal, dtype=float)
+    if isinstance(camera, str) and camera == "fit":
+        camera = fit_camera(model, np.concatenate([pose[:, :2], twin_pose[:, :2], goal[None, :2]]))
     max_segments = 120
     # Thin the whole paths once (evenly in arc length) so the trail grows without flicker.
     keep_mujoco = decimate_path(pose, max_segments - 2)

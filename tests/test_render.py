@@ -388,13 +388,30 @@ def test_every_robot_renders_with_ghost_and_traces(name, camera):
     assert colour_pixels(traces, TRACE_TWIN, tolerance=0) > 10
 
 
-def test_disk_run_video(tmp_path, disk_run):
-    out = render.render_run(disk_run, tmp_path / "disk.mp4", fps=10, size=SIZE, quiet=True)
+def green_pixels(image):
+    image = image.astype(int)
+    return int(np.sum((image[..., 1] - image[..., 0] > 80) & (image[..., 1] - image[..., 2] > 40)))
+
+
+@pytest.mark.parametrize("camera", ["track", "fit"])
+def test_disk_run_video(tmp_path, disk_run, camera):
+    out = render.render_run(disk_run, tmp_path / "disk.mp4", fps=10, size=SIZE, camera=camera, quiet=True)
     video = iio.imread(out, index=None)
     assert video.shape == (16, SIZE[1], SIZE[0], 3)  # 1.5 s at 10 fps, both ends included
     assert all(frame.std() > 10 for frame in video)
-    view = video[-1][:, : SIZE[0] - render.panel_width_for(SIZE[0])]
-    assert orange_pixels(view) > 20
+    view_width = SIZE[0] - render.panel_width_for(SIZE[0])
+    assert orange_pixels(video[-1][:, :view_width]) > 20
+    if camera == "fit":
+        # The fixed camera frames the whole run: the goal is in view from the first frame on,
+        # and the background does not move.
+        assert green_pixels(video[0][:, :view_width]) > 10
+        corner = (slice(0, 40), slice(0, 40))
+        assert np.abs(video[0][corner].astype(int) - video[-1][corner].astype(int)).max() < 30
+
+
+def test_fit_camera_rejects_bad_points(robot):
+    with pytest.raises(MjoscError, match="finite"):
+        render.fit_camera(robot.model, np.array([[0.0, np.nan]]))
 
 
 def cli_exit_code(argv) -> int:

@@ -21,7 +21,7 @@ import time
 from mjosc.commands._parse import floats, positive
 from mjosc.errors import MjoscError
 
-CAMERAS = ("track", "overview")
+CAMERAS = ("track", "overview", "fit")
 QUALITY_NAMES = ("fast", "pretty")
 
 
@@ -66,7 +66,8 @@ def add_video_arguments(parser, *, out_default: str | None = None) -> None:
     parser.add_argument("--fps", default="30", help="frames per second (default 30)")
     parser.add_argument("--size", default="640x480", metavar="WxH", help="video size in pixels (default 640x480)")
     parser.add_argument("--camera", default="track", choices=CAMERAS,
-                        help="track follows the robot, overview is fixed (default track)")
+                        help="track follows the robot, overview is the scene's fixed camera, "
+                        "fit a fixed camera framing the whole run (default track)")
     parser.add_argument("--quality", default="fast", choices=QUALITY_NAMES,
                         help="fast: no shadows, reflections or multisampling (default); pretty: all three")
     parser.add_argument("--no-panel", action="store_true", help="leave out the |x(t)| side panel")

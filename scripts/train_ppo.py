@@ -49,6 +49,7 @@ def _atomic(path: Path, write) -> None:
     os.close(fd)
     try:
         write(Path(tmp))
+        os.chmod(tmp, 0o644)  # mkstemp makes 0600; these are ordinary shared files
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -72,6 +73,8 @@ def plot_curve(rows, path: Path, title: str) -> None:
     if len(rows) >= window:
         ax1.plot(steps[window - 1:], np.convolve(returns, kernel, "valid"), color="tab:blue")
         ax2.plot(steps[window - 1:], np.convolve(success, kernel, "valid"), color="tab:green")
+    # the first random episodes wander far off: scale the axis to the bulk of the curve
+    ax1.set_ylim(np.percentile(returns, 2) * 1.1, max(0.0, float(returns.max())) + 1.0)
     ax1.set_ylabel("episode return")
     ax1.set_title(title, fontsize=9)
     ax2.set_ylabel(f"success rate ({window}-episode mean)")

@@ -1,0 +1,195 @@
+"""The mjosc Gymnasium environments: API conformance, timing, exact kinematics, determinism."""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import mjosc
+from mjosc import coords
+from mjosc.envs import ENVS
+from mjosc.envs.base import arc_step
+from mjosc.errors import MjoscError
+
+ENV_IDS = sorted(k for k in gym.registry if k.startswith("mjosc/"))
+MUJOCO_IDS = [e for e in ENV_IDS if e != "mjosc/Unicycle-v0"]
+
+
+def test_every_env_is_registered_on_import_without_loading_mujoco_or_torch():
+    assert ENV_IDS == sorted(ENVS)
+    import subprocess
+
+    code = "import sys, mjosc, gymnasium; print(sorted(k for k in gymnasium.registry if k.startswith('mjosc/')));" \
+           "print('mujoco' in sys.modules, 'torch' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split("\n")
+    assert out[0] == str(sorted(ENVS))
+    assert out[1] == "False False"
+
+
+@pytest.mark.filterwarnings("ignore:.*infinity.*")
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_check_env_and_render(env_id):
+    env = gym.make(env_id, render_mode="rgb_array", render_size=(160, 120))
+    try:
+        check_env(env.unwrapped)
+        env.reset(seed=3)
+        for _ in range(3):
+            env.step(np.array([0.3, 0.5], dtype=np.float32))
+        frame = env.render()
+        assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
+        assert frame.std() > 5  # a real picture, not a blank buffer
+        base = env.unwrapped
+        assert base.metadata["render_modes"] == ["rgb_array"]  # "human" would abort check_env headless
+        assert base.metadata["render_fps"] == pytest.approx(1.0 / base.dt)
+        if env_id in MUJOCO_IDS:
+            assert base.dt == pytest.approx(base.robot.timestep * base.frame_skip)
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_same_seed_same_episode(env_id):
+    def episode(seed):
+        env = gym.make(env_id)
+        env.action_space.seed(seed)
+        obs, _ = env.reset(seed=seed)
+        out = [obs]
+        for _ in range(15):
+            obs, reward, *_ = env.step(env.action_space.sample())
+            out.append(np.append(obs, reward))
+        env.close()
+        return np.concatenate(out)
+
+    a, b, c = episode(7), episode(7), episode(8)
+    np.testing.assert_array_equal(a, b)
+    assert not np.allclose(a[:8], c[:8])
+
+
+@pytest.mark.parametrize("env_id", ["mjosc/Unicycle-v0", "mjosc/RollingDisk-v0"])
+def test_async_vector_env_matches_single_envs(env_id):
+    vec = gym.make_vec(env_id, num_envs=2, vectorization_mode="async")
+    try:
+        obs, _ = vec.reset(seed=[11, 12])
+        actions = np.array([[0.2, 0.4], [-0.3, 0.1]], dtype=np.float32)
+        for _ in range(5):
+            obs, *_ = vec.step(actions)
+    finally:
+        vec.close()
+    for i, seed in enumerate((11, 12)):
+        env = gym.make(env_id)
+        single, _ = env.reset(seed=seed)
+        for _ in range(5):
+            single, *_ = env.step(actions[i])
+        env.close()
+        np.testing.assert_allclose(obs[i], single, rtol=1e-6, atol=1e-6)
+
+
+def test_unicycle_step_is_the_exact_arc():
+    env = gym.make("mjosc/Unicycle-v0")
+    obs, info = env.reset(options={"start": (0.3, -0.2, 0.7)})
+    v_max, w_max = info["action_scale"]
+    obs, _, _, _, info = env.step(np.array([0.5, -0.4], dtype=np.float32))
+    v, w, dt = 0.5 * v_max, -0.4 * w_max, info["dt"]
+    # closed form of the arc: centre, radius v / w, swept angle w dt
+    th0 = 0.7
+    cx, cy = 0.3 - v / w * math.sin(th0), -0.2 + v / w * math.cos(th0)
+    th1 = th0 + w * dt
+    expected = (cx + v / w * math.sin(th1), cy - v / w * math.cos(th1), th1)
+    np.testing.assert_allclose(info["pose"], expected, atol=1e-12)
+    # a straight step (w = 0) and the composition of arcs are exact too
+    np.testing.assert_allclose(arc_step(np.array([1.0, 2.0, 0.3]), 2.0, 0.0, 0.5),
+                               (1 + math.cos(0.3), 2 + math.sin(0.3), 0.3), atol=1e-15)
+    pose = np.array([0.0, 0.0, 0.0])
+    for _ in range(64):
+        pose = arc_step(pose, 1.3, 2.1, 0.5 / 64)
+    np.testing.assert_allclose(pose, arc_step(np.zeros(3), 1.3, 2.1, 0.5), atol=1e-13)
+
+
+def test_observation_reward_and_info_follow_the_documented_formulas():
+    env = gym.make("mjosc/Unicycle-v0", goal=(0.5, -1.0, 2.0), eps=0.5, gamma=2.0, effort_weight=0.1)
+    obs, info = env.reset(seed=5)
+    for k in range(1, 13):
+        obs, reward, _, _, info = env.step(np.array([0.1, -0.2], dtype=np.float32))
+        pose_goal = coords.to_goal_frame(info["pose"], (0.5, -1.0, 2.0))
+        x = coords.pose_to_brockett(info["pose"], (0.5, -1.0, 2.0))
+        np.testing.assert_allclose(obs[:2], pose_goal[:2], atol=1e-6)
+        np.testing.assert_allclose(obs[2:4], (math.cos(pose_goal[2]), math.sin(pose_goal[2])), atol=1e-6)
+        np.testing.assert_allclose(obs[4:7], x, rtol=1e-6, atol=1e-6)
+        assert obs[7] == pytest.approx((k * 0.05 % 0.5) / 0.5, abs=1e-9)
+        v, w = info["v"], info["w"]
+        assert (v, w) == (pytest.approx(0.1 * 5.0), pytest.approx(-0.2 * 6.0))
+        assert reward == pytest.approx(-(x @ x + 0.1 * (v * v + w * w)) * 0.05, rel=1e-12)
+
+
+def test_start_annulus_and_goal_wrap():
+    env = gym.make("mjosc/Unicycle-v0", goal=(1.0, 2.0, 3.0), start_radius=(0.4, 0.6), start_heading=0.5)
+    for seed in range(20):
+        _, info = env.reset(seed=seed)
+        pg = info["pose_goal"]
+        assert 0.4 <= math.hypot(pg[0], pg[1]) <= 0.6
+        assert abs(pg[2]) <= 0.5
+    # a given start is wrapped once into (-pi, pi] relative to the goal heading
+    _, info = env.reset(options={"start": (1.0, 2.0, 3.0 + 2 * math.pi + 0.1)})
+    assert info["pose_goal"][2] == pytest.approx(0.1)
+
+
+def test_terminated_after_the_hold_time_and_saturation_reported():
+    env = gym.make("mjosc/Unicycle-v0", hold_time=0.3)
+    env.reset(options={"start": (0.01, 0.0, 0.0)})
+    ends = [env.step(np.zeros(2, dtype=np.float32))[2] for _ in range(6)]
+    assert ends == [False, False, False, False, False, True]  # 6 steps x 0.05 s = 0.3 s held
+    _, _, _, _, info = env.step(np.array([2.0, 0.5], dtype=np.float32))
+    assert info["saturated"] and info["v"] == 5.0 and info["v_command"] == 10.0
+    env = gym.make("mjosc/Unicycle-v0", max_episode_steps=3)
+    env.reset(seed=0)
+    assert [env.step(np.zeros(2, dtype=np.float32))[3] for _ in range(3)] == [False, False, True]
+
+
+@pytest.mark.parametrize("kwargs", [dict(dt=0.0), dict(start_radius=(1.0, 0.5)), dict(eps=float("nan")),
+                                    dict(render_mode="human"), dict(goal=(0, 0))])
+def test_bad_options_raise(kwargs):
+    from mjosc.envs.unicycle import UnicycleEnv
+
+    with pytest.raises(MjoscError):
+        UnicycleEnv(**kwargs)
+
+
+def test_bad_action_raises():
+    env = gym.make("mjosc/Unicycle-v0")
+    env.reset(seed=0)
+    with pytest.raises(MjoscError, match="action"):
+        env.unwrapped.step(np.array([np.nan, 0.0]))
+
+
+def test_mujoco_info_has_slip_saturation_and_twin():
+    env = gym.make("mjosc/RollingDisk-v0", preset="realistic")
+    base = env.unwrapped
+    assert (base.v_max, base.w_max) == (base.robot.v_max, base.robot.w_max)
+    _, info = env.reset(options={"start": (0.0, 0.0, 0.0)})
+    np.testing.assert_allclose(info["twin_pose"], (0, 0, 0), atol=1e-12)
+    for _ in range(25):
+        _, _, _, _, info = env.step(np.array([0.5, 0.0], dtype=np.float32))
+    # straight ahead at 1 m/s for 0.5 s: the twin moved 0.5 m exactly; MuJoCo starts
+    # at rest and its velocity actuator lags (measured 5.5 cm behind)
+    np.testing.assert_allclose(info["twin_pose"], (0.5, 0.0, 0.0), atol=1e-12)
+    assert 0.0 < 0.5 - info["pose"][0] < 0.1
+    assert info["twin_deviation"] == pytest.approx(math.hypot(*(info["pose"][:2] - info["twin_pose"][:2])))
+    assert abs(info["lateral_slip"]) < 1e-3
+    assert not info["saturated"] and not info["diverged"]
+    _, _, _, _, info = env.step(np.array([1.5, 0.0], dtype=np.float32))
+    assert info["saturated"] and info["v"] == pytest.approx(base.robot.v_max)
+    env.close()
+
+
+def test_ideal_disk_tracks_its_twin_under_turning_commands():
+    env = gym.make("mjosc/RollingDisk-v0")
+    env.reset(options={"start": (0.2, -0.1, 1.0)})
+    for k in range(100):
+        _, _, _, _, info = env.step(np.array([0.2, 0.4 * math.sin(0.1 * k)], dtype=np.float32))
+    assert info["twin_deviation"] < 0.02
+    assert abs(coords.wrap_angle(info["pose"][2] - info["twin_pose"][2])) < 0.02

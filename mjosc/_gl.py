@@ -94,6 +94,16 @@ def backend_problem() -> str | None:
     return os.environ.get(_PROBLEM_VARIABLE) or None
 
 
+def check_backend() -> None:
+    """Raise the ``RenderBackendError`` :func:`open_renderer` would, if it is known already.
+
+    Lets a command fail before a long simulation rather than after it.
+    """
+    problem = backend_problem()
+    if problem is not None:
+        raise RenderBackendError(f"cannot render: {problem}; {_INSTALL_HINT}")
+
+
 def open_renderer(model, *, width: int, height: int, max_geom: int = 10000):
     """A ``mujoco.Renderer`` for ``model``, or one clear ``RenderBackendError``.
 
@@ -101,9 +111,7 @@ def open_renderer(model, *, width: int, height: int, max_geom: int = 10000):
     manager).  The model's offscreen buffer must already be at least
     ``width`` x ``height``.
     """
-    problem = backend_problem()
-    if problem is not None:
-        raise RenderBackendError(f"cannot render: {problem}; {_INSTALL_HINT}")
+    check_backend()
     import mujoco  # after choose_default_backend (mjosc/__init__.py) has run
 
     backend = os.environ.get("MUJOCO_GL") or "glfw (MuJoCo's default)"

@@ -16,12 +16,14 @@ without a display, see :mod:`mjosc._gl`); no GPU is needed.
 Quality presets (scene flags and the offscreen multisampling only; the model's
 physics is never touched):
 
-=========  ========  ===========  =============  ===============================
-quality    shadows   reflections  multisampling  cost per 640x480 frame (CPU)
-=========  ========  ===========  =============  ===============================
-``fast``   off       off          none           about 11 ms
-``pretty`` on        on           4x             about 115 ms
-=========  ========  ===========  =============  ===============================
+==========  =======  ===========  =============  ======  ==============  ========================
+quality     shadows  reflections  multisampling  skybox  H.264 (x264)    640x480 frame, CPU only
+==========  =======  ===========  =============  ======  ==============  ========================
+``fast``    off      off          none           off     ultrafast       about 11 ms
+``pretty``  on       on           4x             on      veryfast        about 115 ms
+==========  =======  ===========  =============  ======  ==============  ========================
+
+``python scripts/bench_render.py`` measures them on your machine.
 """
 
 from __future__ import annotations
@@ -50,11 +52,17 @@ class Quality:
     shadows: bool
     reflections: bool
     samples: int
+    skybox: bool
+    x264_preset: str
 
 
+# The fast preset also skips the skybox: the robot cameras look down at the floor, which
+# covers the sky anyway, and the skybox costs a full-screen textured pass in software GL.
+# x264's "ultrafast" takes about 40 % of the CPU of "veryfast" for a file about four times
+# larger (about 1.5 MB per 10 s at 640x480); rendering and encoding share the CPU.
 QUALITIES = {
-    "fast": Quality(shadows=False, reflections=False, samples=0),
-    "pretty": Quality(shadows=True, reflections=True, samples=4),
+    "fast": Quality(shadows=False, reflections=False, samples=0, skybox=False, x264_preset="ultrafast"),
+    "pretty": Quality(shadows=True, reflections=True, samples=4, skybox=True, x264_preset="veryfast"),
 }
 VIDEO_SUFFIXES = (".mp4", ".gif")
 MAX_SIZE = 4096
@@ -249,6 +257,7 @@ class RunRenderer:
         flags = self._renderer.scene.flags
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = settings.shadows
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = settings.reflections
+        flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = settings.skybox
         # Marker sizes follow the robot: the largest bounding radius of a moving geom.
         moving = model.geom_bodyid > 0
         self._robot_radius = float(np.max(model.geom_rbound[moving])) if np.any(moving) else 0.1
@@ -391,9 +400,7 @@ def _open_writer(path: Path, fps: float, quality: str):
     import imageio.v2 as imageio
 
     if path.suffix.lower() == ".mp4":
-        # x264's "superfast" costs half the CPU of "veryfast" for a larger file (~0.7 MB per
-        # 10 s at 640x480); rendering and encoding share the CPU, so fast videos use it.
-        preset = "superfast" if quality == "fast" else "veryfast"
+        preset = QUALITIES[quality].x264_preset
         return imageio.get_writer(
             path,
             format="FFMPEG",

@@ -4,7 +4,7 @@
 Runs the rolling disk's closed loop once (timed separately: "simulation"), then
 for each quality renders the whole video with :func:`mjosc.render.render_run`
 (GL context, ghost, traces, goal, side panel, H.264 encoding and the atomic
-rename all included: "video"), and times single frames of the same scene with
+rename all included: "video", wall and CPU seconds), and times single frames of the same scene with
 nothing added ("bare frame") and with ghost, traces and goal ("frame").
 
     python scripts/bench_render.py [--duration 10] [--fps 30] [--size 640x480] [--qualities fast,pretty]
@@ -13,6 +13,7 @@ nothing added ("bare frame") and with ghost, traces and goal ("frame").
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -20,6 +21,12 @@ from pathlib import Path
 import mjosc  # noqa: F401  (chooses MUJOCO_GL before mujoco is imported)
 from mjosc import render
 from mjosc.physics import run_closed_loop
+
+
+def cpu_seconds() -> float:
+    """CPU time of this process (all its threads) and of its finished children (ffmpeg)."""
+    times = os.times()
+    return times.user + times.system + times.children_user + times.children_system
 
 
 def frame_ms(renderer, run, index, repeat, **overlays) -> float:
@@ -54,7 +61,8 @@ def main() -> None:
           f"(run_closed_loop, not part of the video times below)")
     print(f"video: {frames} frames, {size[0]}x{size[1]}, {args.fps:g} fps, camera {args.camera}, "
           f"panel {'off' if args.no_panel else 'on'}")
-    print(f"{'quality':8s} {'video [s]':>10s} {'per frame [ms]':>15s} {'bare frame [ms]':>16s} {'frame [ms]':>11s}")
+    print(f"{'quality':8s} {'video [s]':>10s} {'CPU [s]':>8s} {'per frame [ms]':>15s} {'bare frame [ms]':>16s} "
+          f"{'frame [ms]':>11s}   file")
     view_width = size[0] if args.no_panel else size[0] - render.panel_width_for(size[0])
     middle = len(run.t) // 2
     overlays = dict(
@@ -66,16 +74,23 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         for quality in args.qualities.split(","):
             out = Path(folder) / f"bench_{quality}.mp4"
+            cpu_before = cpu_seconds()
             start = time.perf_counter()
             render.render_run(run, out, fps=args.fps, size=size, camera=args.camera, quality=quality,
                               panel=not args.no_panel, quiet=True)
             video = time.perf_counter() - start
+            cpu = cpu_seconds() - cpu_before
             repeat = 20 if quality == "fast" else 5
             with render.RunRenderer(run.robot, size=(view_width, size[1]), camera=args.camera,
                                     quality=quality) as renderer:
                 bare = frame_ms(renderer, run, middle, repeat)
                 full = frame_ms(renderer, run, middle, repeat, **overlays)
-            print(f"{quality:8s} {video:10.2f} {1e3 * video / frames:15.1f} {bare:16.1f} {full:11.1f}")
+            print(f"{quality:8s} {video:10.2f} {cpu:8.2f} {1e3 * video / frames:15.1f} {bare:16.1f} {full:11.1f}"
+                  f"   {out.stat().st_size / 1e6:.2f} MB")
+    load = os.getloadavg()
+    print(f"load average (1, 5, 15 min) after the runs: {load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f} "
+          f"on {os.cpu_count()} CPUs (other processes slow the wall times; CPU is the video's own work, "
+          "GL threads and the ffmpeg encoder included)")
 
 
 if __name__ == "__main__":

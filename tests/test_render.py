@@ -338,6 +338,26 @@ def test_panel_reveals_curves_with_time():
 
 # -- OpenGL backend ------------------------------------------------------------
 
+def test_cli_reports_missing_backend_in_one_line_before_simulating(tmp_path):
+    """MUJOCO_GL=osmesa without libOSMesa (or an unknown value): exit 2, one line, no video."""
+    import ctypes.util
+
+    value = "vulkan" if ctypes.util.find_library("OSMesa") else "osmesa"
+    env = dict(os.environ, MUJOCO_GL=value)
+    env.pop("MJOSC_GL_PROBLEM", None)
+    out = tmp_path / "video.mp4"
+    result = subprocess.run(
+        [sys.executable, "-m", "mjosc.cli", "render", "--robot", "disk", "--start", "1,1,0.5", "--eps", "0.5",
+         "--duration", "1", "--out", str(out), "--quiet"],
+        env=env, capture_output=True, text=True, timeout=120,
+    )
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and f"MUJOCO_GL={value}" in lines[0] and "libosmesa6" in lines[0], result.stderr
+    assert result.stdout == ""  # failed before the simulation ran
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_unusable_backend_gives_one_clear_error():
     """With an unknown MUJOCO_GL, mujoco still imports and rendering says what to do."""
     code = (

@@ -84,8 +84,9 @@ def add_arguments(parser) -> None:
 
 def video_options(args) -> dict:
     """Check the video options before the simulation, so bad input fails at once."""
-    from mjosc import render
+    from mjosc import _gl, render
 
+    _gl.check_backend()
     out = render.check_video_path(args.out)
     size = render.parse_size(args.size)
     fps = positive(floats(args.fps, name="--fps", length=1)[0], name="--fps")

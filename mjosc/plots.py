@@ -64,7 +64,7 @@ class BrockettNormPanel:
     def _draw(self, t, norm_mujoco, norm_twin, title):
         from matplotlib.figure import Figure
         from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.ticker import LogLocator, NullFormatter
+        from matplotlib.ticker import FormatStrFormatter, LogLocator, NullFormatter
 
         top = max(float(np.max(norm_mujoco)), float(np.max(norm_twin)), 1e-300)
         positive = np.concatenate([norm_mujoco[norm_mujoco > 0], norm_twin[norm_twin > 0]])
@@ -82,8 +82,13 @@ class BrockettNormPanel:
             1 - (bottom + top_margin) / self.height,
         ))
         ax.set_yscale("log")
-        # Label decades only: matplotlib labels minor ticks on short ranges, which crowds a small panel.
-        ax.yaxis.set_major_locator(LogLocator(base=10.0, numticks=max(3, int(self.height / (3 * font + 10)))))
+        # Label decades; a range under two decades would show one label at most, so label
+        # 1-2-5 steps there, in plain numbers (narrow enough for a small panel).
+        if top / floor > 100.0:
+            ax.yaxis.set_major_locator(LogLocator(base=10.0, numticks=max(3, int(self.height / (3 * font + 10)))))
+        else:
+            ax.yaxis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
+            ax.yaxis.set_major_formatter(FormatStrFormatter("%g"))
         ax.yaxis.set_minor_formatter(NullFormatter())
         ax.set_xlim(self._t0, self._t1)
         ax.set_ylim(floor / 2.0, top * 2.0)

@@ -189,6 +189,14 @@ def test_video_decodes_with_right_frames(tmp_path, run, suffix):
     video = iio.imread(out, index=None)
     # 1 s at 10 fps: frames at 0, 0.1, ..., 1.0.
     assert video.shape[0] == 11
+    if suffix == ".mp4":
+        meta = iio.immeta(out)
+        assert meta["codec"] == "h264" and meta["fps"] == 10.0
+    else:
+        from PIL import Image
+
+        with Image.open(out) as gif:
+            assert gif.info["duration"] == 100 and gif.info["loop"] == 0
     assert video.shape[1:] == (SIZE[1], SIZE[0], 3)
     for frame in video:
         assert frame.std() > 10

@@ -2,15 +2,19 @@
 
 For each robot and preset, times
 
-* bare:   ``mujoco.mj_step(m, d, nstep=N)`` on the same model (the floor),
+* bare:   ``mujoco.mj_step(m, d, nstep=N)`` on the same model (the floor), with
+          the robot rolling under a constant command (v, w) = (1, 1) (clipped to
+          the preset's limits): a robot at rest makes MuJoCo's contact solve
+          cheaper than any moving run, so that figure is printed too ("vs rest"),
 * loop:   :func:`mjosc.physics.run_closed_loop` over the same number of steps
           (sensors -> pose -> Brockett -> gains -> u(t) -> (v, w) -> ctrl -> mj_step,
           recording, the kinematic twin and the metrics included),
 
-and prints steps per second and the overhead ratio loop/bare (target <= 1.5 in
-sampled mode).  Each figure is the best of ``--repeat`` runs.
+and prints steps per second and the overhead ratio loop/bare rolling (target
+<= 1.5 in sampled mode).  Each figure is the best of ``--repeat`` runs, bare and
+loop runs interleaved so that a shared machine's load hits both alike.
 
-    python scripts/bench_closed_loop.py [--duration 20] [--repeat 3] [--classical]
+    python scripts/bench_closed_loop.py [--duration 20] [--repeat 5] [--classical]
 """
 
 from __future__ import annotations
@@ -24,45 +28,46 @@ from mjosc.physics import run_closed_loop
 from mjosc.robots import make_robot
 
 
-def best_of(repeat, func):
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        func()
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run (default 20)")
     parser.add_argument("--eps", type=float, default=0.5, help="sampling interval (default 0.5)")
-    parser.add_argument("--repeat", type=int, default=3, help="runs per figure, best taken (default 3)")
+    parser.add_argument("--repeat", type=int, default=5, help="runs per figure, best taken (default 5)")
     parser.add_argument("--classical", action="store_true", help="also time classical mode")
     args = parser.parse_args()
     modes = ["sampled"] + (["classical"] if args.classical else [])
-    print(f"start (1, 1, 0.5), eps {args.eps:g}, {args.duration:g} s simulated, best of {args.repeat}")
-    print(f"{'robot':10s} {'preset':10s} {'mode':10s} {'steps':>7s} {'bare steps/s':>13s} {'loop steps/s':>13s} {'ratio':>6s}")
+    print(f"start (1, 1, 0.5), eps {args.eps:g}, {args.duration:g} s simulated, best of {args.repeat} "
+          f"(bare and loop runs interleaved)")
+    print(f"{'robot':10s} {'preset':10s} {'mode':10s} {'steps':>7s} {'bare rest/s':>12s} {'bare rolling/s':>15s} "
+          f"{'loop steps/s':>13s} {'ratio':>6s} {'vs rest':>8s}")
     for name in ("disk", "diffdrive"):
         for preset in ("ideal", "realistic"):
             robot = make_robot(name, preset=preset)
             m = robot.model
             steps = int(round(args.duration / robot.timestep))
             d = mujoco.MjData(m)
+            v, w, _ = robot.clip(1.0, 1.0)
 
-            def bare():
+            def bare(v=0.0, w=0.0):
                 mujoco.mj_resetData(m, d)
-                robot.set_pose(d, (1.0, 1.0, 0.5))
+                robot.set_pose(d, (1.0, 1.0, 0.5), v=float(v), w=float(w))
+                t0 = time.perf_counter()
                 mujoco.mj_step(m, d, nstep=steps)
+                return time.perf_counter() - t0
 
-            t_bare = best_of(args.repeat, bare)
             for mode in modes:
                 def loop():
+                    t0 = time.perf_counter()
                     run_closed_loop(robot, start=(1.0, 1.0, 0.5), eps=args.eps, duration=args.duration, mode=mode)
+                    return time.perf_counter() - t0
 
-                t_loop = best_of(args.repeat, loop)
-                print(f"{name:10s} {preset:10s} {mode:10s} {steps:7d} {steps / t_bare:13.0f} {steps / t_loop:13.0f} "
-                      f"{t_loop / t_bare:6.2f}", flush=True)
+                rest = rolling = looped = float("inf")
+                for _ in range(args.repeat):
+                    rest = min(rest, bare())
+                    rolling = min(rolling, bare(v, w))
+                    looped = min(looped, loop())
+                print(f"{name:10s} {preset:10s} {mode:10s} {steps:7d} {steps / rest:12.0f} {steps / rolling:15.0f} "
+                      f"{steps / looped:13.0f} {looped / rolling:6.2f} {looped / rest:8.2f}", flush=True)
 
 
 if __name__ == "__main__":

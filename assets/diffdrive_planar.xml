@@ -74,7 +74,7 @@
       <inertial pos="-0.005 0 -0.013" mass="1.0" diaginertia="0.004 0.004 0.005"/>
       <!-- Sensing point: the axle midpoint, x forward, y to the left wheel. -->
       <site name="axle_mid" pos="0 0 0" size="0.005" group="4"/>
-      <camera name="track" mode="trackcom" pos="-1 -1.6 1" xyaxes="0.848 -0.53 0 0.248 0.397 0.884"/>
+      <camera name="track" mode="trackcom" pos="-0.45 -0.72 0.45" xyaxes="0.848 -0.53 0 0.248 0.397 0.884"/>
       <geom name="shell" class="chassis_shell"/>
       <geom name="plate_low" class="plate" pos="-0.02 0 0.005"/>
       <geom name="plate_high" class="plate" pos="-0.02 0 0.12"/>

@@ -135,7 +135,9 @@ def test_a_nonzero_goal_with_heading_wrapped_once():
 
 def test_saturation_is_reported_and_commands_stay_within_limits():
     robot = make_robot("disk", v_max=0.8, w_max=1.5)
-    run = run_closed_loop(robot, start=START, eps=1.0, duration=4.0)
+    run = run_closed_loop(robot, start=START, eps=1.0, duration=4.3)  # ends inside an interval
+    assert run.t[-1] == pytest.approx(4.3)
+    assert run.interval_prediction_error.shape == (4,)  # full intervals only
     frac = run.metrics["saturation_fraction"]
     assert 0.05 < frac < 1.0
     assert np.all(np.abs(run.applied[:, 0]) <= 0.8) and np.all(np.abs(run.applied[:, 1]) <= 1.5)

@@ -262,12 +262,13 @@ def run_closed_loop(
     badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
     # Per-period logs (Python lists: appending floats is the cheapest thing Python does).
-    seg_log = []  # per control period: (steps, u1, u2, v, w, v_applied, w_applied)
+    seg_log = []  # per control period: (steps, u1 = w, u2, v, v_applied, w_applied)
     seg_rows = []  # sensordata rows at period starts, for slip
     rec_step, rec_qpos, rec_pose, rec_cmd, rec_app = [], [], [], [], []
     interval_x, interval_first_seg = [], []
 
     th = float(start_goal[2])  # continuous heading in the goal frame
+    yaw_prev = robot.read_pose(data)[2]  # the last raw (wrapped) sensor yaw
     nsteps_done = 0
     failed = None
     n_intervals = -(-total_steps // steps_per_interval)
@@ -289,48 +290,50 @@ def run_closed_loop(
             t_mid_l = t_mid.tolist()
             recflag = (starts % record_every == 0).tolist()
             lengths_l = lengths.tolist()
-            if mode == "sampled":
-                xb = _measured_brockett(sensordata, pa, qa, gx, gy, cg, sg, gth, th)
+            xb = _measured_brockett(sensordata, pa, qa, gx, gy, cg, sg, gth, th)
+            interval_x.append(tuple(xb.tolist()))
+            interval_first_seg.append(len(seg_log))
+            if sampled:
                 gains = feedback.gains(xb)
                 U = control_from_gains(t_mid, gains, eps, 2)
-                U1, U2 = U[:, 0].tolist(), U[:, 1].tolist()
-            interval_first_seg.append(len(seg_log))
-            starts_l = starts.tolist()
-            for i, nstep in enumerate(lengths_l):
+                plan = zip(lengths_l, U[:, 0].tolist(), U[:, 1].tolist(), recflag, starts.tolist())
+            else:
+                plan = zip(lengths_l, t_mid_l, t_mid_l, recflag, starts.tolist())
+            for nstep, u1, u2, record, n_start in plan:
                 row = sensordata.tolist()  # one conversion; list indexing is cheap
                 px, py = row[pa], row[pa + 1]
                 qw, qx, qy, qz = row[qa], row[qa + 1], row[qa + 2], row[qa + 3]
-                d = atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)) - gth - th
-                th += d - _TWO_PI * floor((d + _PI) / _TWO_PI)
+                yaw = atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+                d = yaw - yaw_prev  # in (-2 pi, 2 pi): one correction unwraps it
+                if d > _PI:
+                    d -= _TWO_PI
+                elif d < -_PI:
+                    d += _TWO_PI
+                th += d
+                yaw_prev = yaw
                 dx, dy = px - gx, py - gy
                 xg = cg * dx + sg * dy
                 yg = cg * dy - sg * dx
                 ct, st = cos(th), sin(th)
                 across = xg * st - yg * ct
-                if sampled:
-                    u1 = U1[i]
-                    u2 = U2[i]
-                else:
+                if not sampled:  # u1 holds the period's midpoint time here
                     along = xg * ct + yg * st
                     g = brockett_gains((th, along, 2.0 * across - th * along), eps, branch=branch, V=feedback.V)
-                    uu = control_from_gains(t_mid_l[i], g, eps, 2)
+                    uu = control_from_gains(u1, g, eps, 2)
                     u1, u2 = float(uu[0]), float(uu[1])
-                if i == 0:
-                    along = xg * ct + yg * st
-                    interval_x.append((th, along, 2.0 * across - th * along))
                 v = u2 + across * u1
                 va = v_max if v > v_max else (-v_max if v < -v_max else v)
                 wa = w_max if u1 > w_max else (-w_max if u1 < -w_max else u1)
                 ctrl[0] = m00 * va + m01 * wa
                 ctrl[1] = m10 * va + m11 * wa
-                if recflag[i]:
-                    rec_step.append(starts_l[i])
+                if record:
+                    rec_step.append(n_start)
                     rec_qpos.append(data.qpos.copy())
                     rec_pose.append((px, py, th + gth))
                     rec_cmd.append((v, u1))
                     rec_app.append((va, wa))
                 seg_rows.append(row)
-                seg_log.append((nstep, u1, u2, v, u1, va, wa))
+                seg_log.append((nstep, u1, u2, v, va, wa))
                 # step2 + (n - 1) steps + step1 == n mj_steps (bitwise), but leaves the
                 # sensors in sync with the state (after a plain mj_step they lag one step)
                 step2(model, data)
@@ -385,7 +388,7 @@ def run_closed_loop(
     twin_pose = brockett_to_pose(twin_brockett, goal)
 
     # Per-interval prediction from MuJoCo's own state with the same (held) control.
-    log = np.array(seg_log, float).reshape(-1, 7)
+    log = np.array(seg_log, float).reshape(-1, 6)
     seg_len_a = log[:, 0] * dt
     u1a, u2a = log[:, 1], log[:, 2]
     predicted, measured = [], []
@@ -407,7 +410,7 @@ def run_closed_loop(
     lateral, longitudinal = robot.slip_arrays(rows)
     weights = seg_len_a / seg_len_a.sum() if len(seg_len_a) else seg_len_a
     lon_sq = np.mean(np.asarray(longitudinal).reshape(len(weights), -1) ** 2, axis=1) if len(weights) else weights
-    saturated = (log[:, 3] != log[:, 5]) | (log[:, 4] != log[:, 6])
+    saturated = (log[:, 3] != log[:, 4]) | (log[:, 1] != log[:, 5])
 
     warnings = _warning_counts(data)
     if not finite:

@@ -94,6 +94,26 @@ def backend_problem() -> str | None:
     return os.environ.get(_PROBLEM_VARIABLE) or None
 
 
+def _use_egl_after_late_choice() -> None:
+    """Give mujoco's renderer the EGL context it would have chosen had mjosc come first.
+
+    ``import mujoco`` before ``import mjosc`` on a machine without a display
+    binds mujoco's renderer to GLFW, which cannot open a context there.  The user
+    set no MUJOCO_GL (else mjosc would not have chosen one), so the backend mjosc
+    chose replaces GLFW in ``mujoco.Renderer``'s context lookup (mujoco 4.x keeps it
+    in ``mujoco.rendering.classic.gl_context.GLContext``).
+    """
+    global _MUJOCO_IMPORTED_FIRST
+    from mujoco.rendering.classic import gl_context
+
+    try:
+        from mujoco.egl import GLContext as EGLContext
+    except ImportError:
+        return  # the renderer's own attempt below reports the failure
+    gl_context.GLContext = EGLContext
+    _MUJOCO_IMPORTED_FIRST = False
+
+
 def check_backend() -> None:
     """Raise the ``RenderBackendError`` :func:`open_renderer` would, if it is known already.
 
@@ -116,7 +136,8 @@ def open_renderer(model, *, width: int, height: int, max_geom: int = 10000):
 
     backend = os.environ.get("MUJOCO_GL") or "glfw (MuJoCo's default)"
     if _MUJOCO_IMPORTED_FIRST:
-        backend = "glfw, because mujoco was imported before mjosc could choose egl: import mjosc first or export MUJOCO_GL=egl"
+        _use_egl_after_late_choice()
+        backend = "egl (chosen after mujoco was imported: import mjosc first or export MUJOCO_GL=egl)"
     try:
         return mujoco.Renderer(model, height=height, width=width, max_geom=max_geom)
     except ValueError:

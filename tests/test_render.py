@@ -366,6 +366,25 @@ def test_cli_reports_missing_backend_in_one_line_before_simulating(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_renders_when_mujoco_was_imported_before_mjosc():
+    """Headless, no MUJOCO_GL, ``import mujoco`` first (which binds GLFW): mjosc still renders with EGL."""
+    code = (
+        "import mujoco\n"
+        "import mjosc.render as render\n"
+        "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><light pos=\"0 0 2\"/>"
+        "<camera name=\"track\" pos=\"0 -1 1\" xyaxes=\"1 0 0 0 0.7 0.7\"/>"
+        "<geom type=\"sphere\" size=\".2\" rgba=\"1 0 0 1\"/></worldbody></mujoco>')\n"
+        "robot = type('R', (), {'model': m, 'set_pose': lambda self, d, p: None})()\n"
+        "with render.RunRenderer(robot, size=(64, 48)) as r:\n"
+        "    print(r.frame([])[..., 0].max())\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY",
+                                                            "WAYLAND_DISPLAY", "MJOSC_GL_PROBLEM")}
+    result = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert int(result.stdout.strip()) > 100  # the red sphere is there
+
+
 def test_unusable_backend_gives_one_clear_error():
     """With an unknown MUJOCO_GL, mujoco still imports and rendering says what to do."""
     code = (

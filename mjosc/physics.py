@@ -257,9 +257,11 @@ def run_closed_loop(
     sensordata = data.sensordata
     ctrl = data.ctrl
     step, step1, step2 = mujoco.mj_step, mujoco.mj_step1, mujoco.mj_step2
-    atan2, sin, cos, floor = math.atan2, math.sin, math.cos, math.floor
+    atan2, sin, cos = math.atan2, math.sin, math.cos
     sampled = mode == "sampled"
     badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
+    resets = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                                mujoco.mjtWarning.mjWARN_BADQACC)]
 
     # Per-period logs (Python lists: appending floats is the cheapest thing Python does).
     seg_log = []  # per control period: (steps, u1 = w, u2, v, v_applied, w_applied)
@@ -271,6 +273,8 @@ def run_closed_loop(
     yaw_prev = robot.read_pose(data)[2]  # the last raw (wrapped) sensor yaw
     nsteps_done = 0
     failed = None
+    reset_seen = False
+    half_dt = 0.5 * dt
     n_intervals = -(-total_steps // steps_per_interval)
     bar = None
     messages: list[str] = []
@@ -290,16 +294,21 @@ def run_closed_loop(
             t_mid_l = t_mid.tolist()
             recflag = (starts % record_every == 0).tolist()
             lengths_l = lengths.tolist()
+            starts_l = starts.tolist()
             xb = _measured_brockett(sensordata, pa, qa, gx, gy, cg, sg, gth, th)
             interval_x.append(tuple(xb.tolist()))
             interval_first_seg.append(len(seg_log))
             if sampled:
                 gains = feedback.gains(xb)
                 U = control_from_gains(t_mid, gains, eps, 2)
-                plan = zip(lengths_l, U[:, 0].tolist(), U[:, 1].tolist(), recflag, starts.tolist())
+                plan = zip(lengths_l, U[:, 0].tolist(), U[:, 1].tolist(), recflag, starts_l)
             else:
-                plan = zip(lengths_l, t_mid_l, t_mid_l, recflag, starts.tolist())
+                plan = zip(lengths_l, t_mid_l, t_mid_l, recflag, starts_l)
             for nstep, u1, u2, record, n_start in plan:
+                if abs(data.time - n_start * dt) > half_dt:
+                    # MuJoCo reset the data (time restarted): nothing from here on is this run
+                    reset_seen = True
+                    break
                 row = sensordata.tolist()  # one conversion; list indexing is cheap
                 px, py = row[pa], row[pa + 1]
                 qw, qx, qy, qz = row[qa], row[qa + 1], row[qa + 2], row[qa + 3]
@@ -341,9 +350,9 @@ def run_closed_loop(
                     step(model, data, nstep - 1)
                 step1(model, data)
             nsteps_done = n1
-            if data.warning[badqacc].number or not math.isfinite(px + py + th):
-                failed = "MuJoCo reset the simulation after a bad acceleration" if data.warning[badqacc].number \
-                    else "the state became non-finite"
+            if reset_seen or abs(data.time - n1 * dt) > half_dt or any(data.warning[k].number for k in resets):
+                failed = ("MuJoCo reset the simulation after a bad "
+                          + ("acceleration" if data.warning[badqacc].number else "position or velocity"))
                 break
             if bar is not None:
                 bar.update(1)
@@ -352,22 +361,22 @@ def run_closed_loop(
         if bar is not None:
             bar.close()
 
-    # Final state.
-    s = sensordata
-    px, py = float(s[pa]), float(s[pa + 1])
-    finite = bool(np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(s)))
-    if finite:
-        yaw = robot.read_pose(data)[2] - gth
-        th += wrap_angle(yaw - th)
+    # Final state (after a reset: the last state recorded before it).
+    if failed is None:
+        row = sensordata.tolist()
+        px, py = row[pa], row[pa + 1]
+        th += wrap_angle(robot.read_pose(data)[2] - gth - th)
+        rec_step.append(nsteps_done)
+        rec_qpos.append(data.qpos.copy())
+        rec_pose.append((px, py, th + gth))
+        rec_cmd.append(rec_cmd[-1] if rec_cmd else (0.0, 0.0))
+        rec_app.append(rec_app[-1] if rec_app else (0.0, 0.0))
+    else:
+        px, py, th = rec_pose[-1][0], rec_pose[-1][1], rec_pose[-1][2] - gth
+    finite = math.isfinite(px + py + th)
     xg, yg = cg * (px - gx) + sg * (py - gy), cg * (py - gy) - sg * (px - gx)
-    final_x = (th, xg * math.cos(th) + yg * math.sin(th),
-               2.0 * (xg * math.sin(th) - yg * math.cos(th)) - th * (xg * math.cos(th) + yg * math.sin(th)))
-    rec_step.append(nsteps_done)
-    rec_qpos.append(data.qpos.copy())
-    rec_pose.append((px, py, th + gth))
-    last_cmd = rec_cmd[-1] if rec_cmd else (0.0, 0.0)
-    rec_cmd.append(last_cmd)
-    rec_app.append(rec_app[-1] if rec_app else (0.0, 0.0))
+    along = xg * math.cos(th) + yg * math.sin(th)
+    final_x = (th, along, 2.0 * (xg * math.sin(th) - yg * math.cos(th)) - th * along)
     interval_x.append(final_x)
 
     t = np.array(rec_step, float) * dt

@@ -158,6 +158,10 @@ def test_a_bad_acceleration_reset_fails_the_run(tmp_path, monkeypatch):
     assert m["warnings"].get("mjWARN_BADQACC", 0) >= 1
     assert m["converged"] is False
     assert "bad acceleration" in run.failure and run.warning_messages
+    # the record stops before the reset: no state of the reset simulation (robot back at the origin) in it
+    assert run.t[-1] < 3.0
+    assert np.all(np.hypot(run.pose[:, 0], run.pose[:, 1]) > 1.0)
+    assert m["final_pose_error"]["position"] > 1.0
     assert "FAILED" in run.summary()
     assert list(tmp_path.iterdir()) == []  # MuJoCo's warning went to the record, not to MUJOCO_LOG.TXT
 

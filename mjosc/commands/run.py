@@ -20,8 +20,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--robot", required=True, choices=("disk", "diffdrive"), help="which MuJoCo robot")
     parser.add_argument("--preset", default="ideal", choices=("ideal", "realistic"),
                         help="contact and actuator settings (default ideal)")
-    parser.add_argument("--start", required=True, metavar="X,Y,TH", help="start pose in the world frame")
-    parser.add_argument("--goal", default="0,0,0", metavar="X,Y,TH", help="goal pose (default 0,0,0)")
+    parser.add_argument("--start", required=True, metavar="X,Y,TH", help="start pose in the world frame (write --start=-1,0,0 when it begins with a minus)")
+    parser.add_argument("--goal", default="0,0,0", metavar="X,Y,TH", help="goal pose (default 0,0,0; --goal=-1,0,0 for a leading minus)")
     parser.add_argument("--eps", default=None, help="sampling interval in seconds (required unless --fit-limits)")
     parser.add_argument("--gamma", default="1", help="Lyapunov scale, V = gamma |x|^2 / 2 (default 1)")
     parser.add_argument("--duration", required=True, help="simulated time in seconds")

@@ -101,7 +101,8 @@ class RunRecord:
         lines = [
             f"{self.robot.name} ({self.preset}), mode {self.mode}, eps {self.eps:g}, gamma {self.gamma:g}, "
             f"start {_fmt(self.start)} -> goal {_fmt(self.goal)}, {self.t[-1]:g} s",
-            f"  final pose error       {_g(m['final_pose_error']['position'])} m, {_g(m['final_pose_error']['heading'])} rad",
+            f"  final pose error       {_g(m['final_pose_error']['position'])} m, "
+            f"{_g(m['final_pose_error']['heading'])} rad",
             f"  final |x| (Brockett)   {_g(m['final_brockett_norm'])}",
             f"  max deviation vs twin  {_g(m['max_deviation']['position'])} m, {_g(m['max_deviation']['heading'])} rad",
             f"  interval prediction    max {_g(m['interval_prediction_error_max'])} m, "

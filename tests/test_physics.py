@@ -60,7 +60,9 @@ def test_unknown_names_raise_with_the_valid_choices():
         make_robot("diffdrive", chassis="floating")
 
 
-@pytest.mark.parametrize("name,options", [("disk", {}), ("diffdrive", {"chassis": "free"}), ("diffdrive", {"chassis": "planar"})])
+@pytest.mark.parametrize(
+    "name,options", [("disk", {}), ("diffdrive", {"chassis": "free"}), ("diffdrive", {"chassis": "planar"})]
+)
 def test_pose_is_read_from_sensors_and_commands_are_clipped(name, options):
     robot = make_robot(name, preset="realistic", **options)
     data = robot.make_data()
@@ -209,7 +211,8 @@ def test_bad_run_inputs_raise():
 
 
 def test_cli_run_prints_the_metrics_as_json(capsys):
-    assert cli_main(["run", "--robot", "disk", "--start", "0.5,0.5,0.3", "--eps", "0.5", "--duration", "2", "--json"]) == 0
+    argv = ["run", "--robot", "disk", "--start", "0.5,0.5,0.3", "--eps", "0.5", "--duration", "2", "--json"]
+    assert cli_main(argv) == 0
     metrics = json.loads(capsys.readouterr().out)
     assert list(metrics) == list(METRIC_KEYS)
     assert cli_main(["run", "--robot", "diffdrive", "--preset", "realistic", "--start", "0.3,0.2,0.1",

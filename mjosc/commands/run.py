@@ -20,8 +20,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--robot", required=True, choices=("disk", "diffdrive"), help="which MuJoCo robot")
     parser.add_argument("--preset", default="ideal", choices=("ideal", "realistic"),
                         help="contact and actuator settings (default ideal)")
-    parser.add_argument("--start", required=True, metavar="X,Y,TH", help="start pose in the world frame (write --start=-1,0,0 when it begins with a minus)")
-    parser.add_argument("--goal", default="0,0,0", metavar="X,Y,TH", help="goal pose (default 0,0,0; --goal=-1,0,0 for a leading minus)")
+    parser.add_argument("--start", required=True, metavar="X,Y,TH",
+                        help="start pose in the world frame (write --start=-1,0,0 when it begins with a minus)")
+    parser.add_argument("--goal", default="0,0,0", metavar="X,Y,TH",
+                        help="goal pose (default 0,0,0; --goal=-1,0,0 for a leading minus)")
     parser.add_argument("--eps", default=None, help="sampling interval in seconds (required unless --fit-limits)")
     parser.add_argument("--gamma", default="1", help="Lyapunov scale, V = gamma |x|^2 / 2 (default 1)")
     parser.add_argument("--duration", required=True, help="simulated time in seconds")
@@ -32,7 +34,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--chassis", default=None, choices=("free", "planar"),
                         help="diffdrive chassis (default planar for ideal, free for realistic)")
     parser.add_argument("--fit-limits", action="store_true",
-                        help="choose gamma and eps so that the predicted peaks of |v|, |w| stay within the robot's limits")
+                        help="choose gamma and eps so that the predicted peaks of |v|, |w| stay within "
+                             "the robot's limits")
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
 

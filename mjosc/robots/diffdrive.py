@@ -55,8 +55,10 @@ class DiffDrive(Robot):
 
     name = "diffdrive"
     PRESET_TABLE = {
-        "ideal": dict(timestep=5e-4, friction=20.0, solref=(-1e6, -3000.0), kv=0.3, v_max=None, w_max=None, control_dt=2e-3),
-        "realistic": dict(timestep=2e-3, friction=1.0, solref=(0.02, 1.0), kv=0.5, v_max=0.22, w_max=2.84, control_dt=1e-2),
+        "ideal": dict(timestep=5e-4, friction=20.0, solref=(-1e6, -3000.0), kv=0.3,
+                      v_max=None, w_max=None, control_dt=2e-3),
+        "realistic": dict(timestep=2e-3, friction=1.0, solref=(0.02, 1.0), kv=0.5,
+                          v_max=0.22, w_max=2.84, control_dt=1e-2),
     }
 
     def __init__(self, *, preset: str = "ideal", chassis: str | None = None, **options):
@@ -69,7 +71,8 @@ class DiffDrive(Robot):
         super().__init__(preset=preset, **options)
 
     def _apply_preset(self, model: mujoco.MjModel, params: dict) -> None:
-        ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in ("left_wheel_contact", "right_wheel_contact")]
+        ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n)
+               for n in ("left_wheel_contact", "right_wheel_contact")]
         for gid in ids:
             model.geom_friction[gid, 0] = params["friction"]
             model.geom_solref[gid] = params["solref"]
@@ -81,7 +84,8 @@ class DiffDrive(Robot):
         self.track = float(model.body_pos[left, 1] - model.body_pos[right, 1])
         chassis = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "chassis")
         self.axle_height = float(model.body_pos[chassis, 2])
-        joints = ["left_wheel", "right_wheel"] + (["chassis"] if self.chassis == "free" else ["slide_x", "slide_y", "slide_z", "yaw"])
+        chassis_joints = ["chassis"] if self.chassis == "free" else ["slide_x", "slide_y", "slide_z", "yaw"]
+        joints = ["left_wheel", "right_wheel"] + chassis_joints
         jid = {n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in joints}
         self._qadr = {n: int(model.jnt_qposadr[j]) for n, j in jid.items()}
         self._vadr = {n: int(model.jnt_dofadr[j]) for n, j in jid.items()}

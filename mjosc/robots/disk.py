@@ -68,7 +68,6 @@ class RollingDisk(Robot):
         self._vadr = {n: int(model.jnt_dofadr[j]) for n, j in jid.items()}
         sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, "axle_rate")
         self.axle_rate_adr = int(model.sensor_adr[sid])
-        self.track = None
 
     def _ctrl_matrix(self):
         return [[1.0 / self.radius, 0.0], [0.0, 1.0]]

@@ -151,8 +151,17 @@ def _warning_counts(data: mujoco.MjData) -> dict:
     }
 
 
+_SYSTEM = []  # the Brockett integrator, built once (building it checks the rank condition)
+
+
+def _brockett_system():
+    if not _SYSTEM:
+        _SYSTEM.append(brockett())
+    return _SYSTEM[0]
+
+
 def _feedback(eps, gamma, mode, branch) -> OscillatingFeedback:
-    return OscillatingFeedback(brockett(), eps, V=scaled(gamma), mode=mode, branch=branch)
+    return OscillatingFeedback(_brockett_system(), eps, V=scaled(gamma), mode=mode, branch=branch)
 
 
 def _segments(n0: int, n1: int, period: int, record_every: int):
@@ -273,6 +282,7 @@ def run_closed_loop(
     th = float(start_goal[2])  # continuous heading in the goal frame
     yaw_prev = robot.read_pose(data)[2]  # the last raw (wrapped) sensor yaw
     nsteps_done = 0
+    schedules = {}
     failed = None
     reset_seen = False
     half_dt = 0.5 * dt
@@ -290,12 +300,15 @@ def run_closed_loop(
         for j in range(n_intervals):
             n0 = j * steps_per_interval
             n1 = min(total_steps, n0 + steps_per_interval)
-            starts, lengths = _segments(n0, n1, period, record_every)
-            t_mid = (starts + 0.5 * lengths) * dt
-            t_mid_l = t_mid.tolist()
-            recflag = (starts % record_every == 0).tolist()
-            lengths_l = lengths.tolist()
-            starts_l = starts.tolist()
+            key = (n1 - n0, n0 % record_every)
+            if key not in schedules:
+                # offsets from the interval start; the phase of eq. S1 restarts at every t_j
+                starts, lengths = _segments(n0, n1, period, record_every)
+                t_mid = (starts - n0 + 0.5 * lengths) * dt
+                schedules[key] = (starts - n0, t_mid, t_mid.tolist(), (starts % record_every == 0).tolist(),
+                                  lengths.tolist())
+            offsets, t_mid, t_mid_l, recflag, lengths_l = schedules[key]
+            starts_l = (offsets + n0).tolist()
             xb = _measured_brockett(sensordata, pa, qa, gx, gy, cg, sg, gth, th)
             interval_x.append(tuple(xb.tolist()))
             interval_first_seg.append(len(seg_log))
@@ -393,7 +406,8 @@ def run_closed_loop(
     brock = pose_to_brockett(pose, goal) if finite else np.full_like(pose, np.nan)
 
     # The twin: same controller, ideal unicycle, exact.
-    twin_traj = simulate(brockett(), _feedback(eps, gamma, mode, branch), x0, max(t[-1], dt), mode=mode)
+    feedback.reset()  # the same design drives the twin
+    twin_traj = simulate(feedback.system, feedback, x0, max(t[-1], dt), mode=mode)
     twin_brockett = twin_traj.at(t)
     twin_pose = brockett_to_pose(twin_brockett, goal)
 

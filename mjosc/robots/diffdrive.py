@@ -16,7 +16,10 @@ realistic   2 ms        1         0.02 1 (MuJoCo's)    0.5       0.22 m/s, 2.84 
 ==========  ==========  ========  ===================  ========  ==========================
 
 The ideal preset uses the planar-locked chassis by default, the realistic one
-the free chassis (``chassis=`` overrides).  kv is the wheel servo's gain
+the free chassis (``chassis=`` overrides): with the ideal contact, the free
+chassis pitches onto a caster at eps = 0.5 and deviates 0.7 m from the twin
+(at kv = 0.3 MuJoCo even resets after a bad acceleration), while the planar one
+tracks to 0.6 cm (eps = 0.5) and 3 cm (eps = 1) over 20 s.  kv is the wheel servo's gain
 (N m s/rad); a stiffer servo yanks the wheels at the interval ends, where v and
 w jump, and makes them slip.
 

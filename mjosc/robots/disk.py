@@ -21,6 +21,13 @@ velocity servos blow up).  ``realistic`` uses friction 1 and MuJoCo's default
 contact softness; friction 1 can supply only about 9.8 m/s^2, so the demanded
 accelerations of small eps make it slip.
 
+Measured (mujoco 4.0.1, from (1, 1, 0.5), eps = 0.5, 20 s): with servo gains
+100 / 50 the servos yank the wheel at the interval ends, where v and w jump, and
+the per-interval prediction error reaches 8.5 cm; 30 / 20 gives 2.5 mm.  Stiffer
+contacts (-2e6 -3800) or solimp 0.99 were unstable or worse; torque limits made
+the wheel lag by decimetres.  A turning disk creeps sideways at v w / (0.95 b),
+b = 3000 the contact damping (0.35 mm/s at v = w = 1, as measured).
+
 Commands: ``ctrl = (v / radius, w)`` (axle rate, steering rate).
 Sensors: ``axle_pos``/``axle_quat`` (framepos/framequat at the axle midpoint),
 ``axle_vel`` (velocimeter), ``axle_gyro``, ``axle_rate``/``axle_angle`` (axle jointvel/jointpos).

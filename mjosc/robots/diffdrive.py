@@ -17,9 +17,9 @@ realistic   2 ms        1         0.02 1 (MuJoCo's)    0.5       0.22 m/s, 2.84 
 
 The ideal preset uses the planar-locked chassis by default, the realistic one
 the free chassis (``chassis=`` overrides): with the ideal contact, the free
-chassis pitches onto a caster at eps = 0.5 and deviates 0.7 m from the twin
-(at kv = 0.3 MuJoCo even resets after a bad acceleration), while the planar one
-tracks to 0.6 cm (eps = 0.5) and 3 cm (eps = 1) over 20 s.  kv is the wheel servo's gain
+chassis pitches onto its casters and deviates 0.87 m (eps = 0.5) and 0.16 m
+(eps = 1) from the twin over 20 s from (1, 1, 0.5), while the planar one tracks
+to 0.6 cm and 3 cm.  kv is the wheel servo's gain
 (N m s/rad); a stiffer servo yanks the wheels at the interval ends, where v and
 w jump, and makes them slip.
 

@@ -78,9 +78,11 @@ def test_pose_is_read_from_sensors_and_commands_are_clipped(name, options):
     assert robot.command(data, 0.01, 0.02)[2] is False
 
 
-@pytest.mark.parametrize("name", sorted(ROBOTS))
-def test_sixty_seconds_of_closed_loop_without_warnings_or_nan(name):
-    run = run_closed_loop(name, start=START, eps=1.0, duration=60.0)
+@pytest.mark.parametrize(
+    "name,options", [("disk", {}), ("diffdrive", {"chassis": "free"}), ("diffdrive", {"chassis": "planar"})]
+)
+def test_sixty_seconds_of_closed_loop_without_warnings_or_nan(name, options):
+    run = run_closed_loop(name, start=START, eps=1.0, duration=60.0, robot_options=options)
     m = run.metrics
     assert set(m) == set(METRIC_KEYS)
     json.dumps(m)  # JSON-serializable

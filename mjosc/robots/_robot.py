@@ -190,7 +190,3 @@ def check_pose(pose, name: str = "pose") -> tuple[float, float, float]:
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
         raise MjoscError(f"{name} must be 3 finite numbers (x, y, theta), got {np.asarray(pose).tolist()}")
     return float(arr[0]), float(arr[1]), float(arr[2])
-
-
-def yaw_quat(theta: float) -> np.ndarray:
-    return np.array([math.cos(theta / 2), 0.0, 0.0, math.sin(theta / 2)])

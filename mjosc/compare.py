@@ -196,9 +196,9 @@ SUMMARY_HEADERS = {
     "success": "success",
     "time_to_tolerance": "time to tol. (s, median)",
     "final_error": "final error (median)",
-    "effort": "effort ∫abs(u)² (median)",
-    "peak_v": "peak abs(v) m/s (max)",
-    "peak_w": "peak abs(w) rad/s (max)",
+    "effort": "effort ∫(v²+w²)dt (median)",
+    "peak_v": "peak speed m/s (max)",
+    "peak_w": "peak turn rate rad/s (max)",
     "saturation": "saturated steps (mean)",
     "chattering": "sign changes/s (median)",
     "lateral_slip_rms": "lateral slip rms m/s (median)",
@@ -233,7 +233,7 @@ def plot_errors(traces: dict, path: Path, *, title: str, tolerance: float) -> No
     ax.axhline(tolerance, color="k", ls=":", lw=1, label=f"tolerance {tolerance:g}")
     ax.set_yscale("log")
     ax.set_xlabel("time (s)")
-    ax.set_ylabel("pose error (median, IQR band)")
+    ax.set_ylabel("pose error (median, IQR band; floor 1e-12)")
     ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8, loc="best")
@@ -253,7 +253,7 @@ def plot_paths(traces: dict, path: Path, *, title: str) -> None:
     cols = min(count, 3)
     rows = math.ceil(count / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.4 * rows), squeeze=False)
-    reach = max(float(np.abs(r["xy"][0]).max()) for runs in traces.values() for r in runs) * 1.3
+    reach = max(float(np.abs(r["xy"]).max()) for runs in traces.values() for r in runs) * 1.1
     for ax, (name, runs) in zip(axes.flat, traces.items()):
         for r in runs:
             ax.plot(r["xy"][:, 0], r["xy"][:, 1], lw=0.8, alpha=0.8)
@@ -307,6 +307,9 @@ def compare(env_id: str, controllers, *, starts: int = 10, seed: int = 0, out, e
     env_kwargs = dict(env_kwargs or {})
     probe = gymnasium.make(env_id, **env_kwargs)  # bad env options fail here too
     tolerance = probe.unwrapped.tolerance
+    timing = f"dt {probe.unwrapped.dt:g} s, eps {probe.unwrapped.eps:g} s, hold {probe.unwrapped.hold_time:g} s"
+    if hasattr(probe.unwrapped, "robot"):
+        timing += f", preset {probe.unwrapped.preset}"
     is_mujoco = hasattr(probe.unwrapped, "robot")
     probe.close()
     out = Path(out)
@@ -361,8 +364,8 @@ def compare(env_id: str, controllers, *, starts: int = 10, seed: int = 0, out, e
     text.write(f"# Controller comparison on `{env_id}`\n\n")
     if command:
         text.write(f"Command: `{command}`\n\n")
-    text.write(f"{starts} starts from seed {seed}; each episode runs {duration:g} s; tolerance {tolerance:g} "
-               f"(pose error sqrt(x^2 + y^2 + wrap(theta)^2), goal frame).\n")
+    text.write(f"{starts} starts from seed {seed}; each episode runs {duration:g} s ({timing}); tolerance "
+               f"{tolerance:g} (pose error sqrt(x^2 + y^2 + wrap(theta)^2), goal frame).\n")
     if env_kwargs:
         text.write(f"Environment options: {env_kwargs}.\n")
     text.write("\n" + summary_table(summary) + "\n\n")

@@ -44,7 +44,7 @@ def test_cli_compare_writes_results_and_summary_for_every_controller(tmp_path, c
 
 def test_episode_metrics_are_computed_from_the_trace():
     result = run_episode("mjosc/Unicycle-v0", "oscillating", 123, env_kwargs={"max_episode_steps": 80})
-    row, t, err = result["row"], result["t"], result["error"]
+    row, err = result["row"], result["error"]
     assert row["steps"] == 80 and row["duration"] == pytest.approx(4.0)
     assert row["success"] == 1
     # time to tolerance: the error is above 0.05 just before and stays below from then on

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import mjosc
+import mjosc  # noqa: F401 - registers the environments
 from mjosc import coords
 from mjosc.envs import ENVS
 from mjosc.envs.base import arc_step

@@ -5,7 +5,7 @@ from __future__ import annotations
 from mjosc import coords
 from mjosc.controllers.base import Controller, brockett_state, goal_frame_pose, info_time, normalize
 from mjosc.errors import MjoscError
-from mjosc.feedback import OscillatingFeedback, check_mode
+from mjosc.feedback import DEFAULT_BRANCH, OscillatingFeedback, check_mode
 from mjosc.lyapunov import scaled
 from mjosc.systems import brockett
 
@@ -59,5 +59,6 @@ class OscillatingController(Controller):
     @property
     def params(self) -> dict:
         fb = self._feedback
-        return {"eps": fb.eps if fb else self.eps, "gamma": self.gamma, "mode": self.mode,
-                "branch": fb.branch if fb else self.branch}
+        eps = fb.eps if fb else (self.eps if self.eps is not None else "the env's eps")
+        return {"eps": eps, "gamma": self.gamma, "mode": self.mode,
+                "branch": fb.branch if fb else (self.branch or DEFAULT_BRANCH[self.mode])}

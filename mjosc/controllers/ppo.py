@@ -24,6 +24,12 @@ def require_rl():
     return stable_baselines3
 
 
+def torch_no_grad():
+    import torch
+
+    return torch.no_grad()
+
+
 class PPOController(Controller):
     """A saved PPO policy (Schulman et al. 2017, "Proximal Policy Optimization Algorithms",
     as implemented by Stable-Baselines3), acting deterministically (the mean action).
@@ -47,10 +53,17 @@ class PPOController(Controller):
         sb3 = require_rl()
         self.path = path
         self.model = sb3.PPO.load(str(path), device="cpu")
+        if getattr(self.model.policy, "squash_output", False):
+            raise MjoscError(f"PPO policy {str(path)!r} squashes its actions; mjosc expects a Gaussian MlpPolicy")
 
     def act(self, obs, info):
-        action, _ = self.model.predict(np.asarray(obs, dtype=np.float32), deterministic=True)
-        return np.clip(np.asarray(action, dtype=np.float32).reshape(2), -1.0, 1.0)
+        # SB3 clips the Gaussian mean to the Box only when it steps an env itself; here the
+        # env clips it, so a mean beyond +/-1 is counted as saturation like any controller's
+        model = self.model
+        obs_tensor, _ = model.policy.obs_to_tensor(np.asarray(obs, dtype=np.float32))
+        with torch_no_grad():
+            mean = model.policy.get_distribution(obs_tensor).distribution.mean
+        return mean.cpu().numpy().reshape(2).astype(np.float32)
 
     @property
     def params(self) -> dict:

@@ -145,16 +145,24 @@ def run_episode(env_id: str, controller: str, seed: int, *, start_index: int = 0
     return {"row": row, "t": t, "error": err, "xy": np.asarray(xy)}
 
 
-def _atomic_write(path: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
-    os.close(fd)
+def _write_all(writers: dict) -> None:
+    """Write every file to a temporary beside its target, then rename them all.
+
+    A failure (or Ctrl-C) while writing leaves no output file changed or half-written.
+    """
+    temps = {}
     try:
-        write(Path(tmp))
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600; results are ordinary shared files
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        for path, write in writers.items():
+            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+            os.close(fd)
+            temps[path] = Path(tmp)
+            write(temps[path])
+            os.chmod(tmp, 0o644)  # mkstemp makes 0600; results are ordinary shared files
+        for path, tmp in temps.items():
+            os.replace(tmp, path)
+    finally:
+        for tmp in temps.values():
+            tmp.unlink(missing_ok=True)
 
 
 def _fmt(value, digits=3) -> str:
@@ -333,7 +341,8 @@ def compare(env_id: str, controllers, *, starts: int = 10, seed: int = 0, out, e
                     bar.update()
         else:
             ctx = multiprocessing.get_context("spawn")
-            with futures.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+            pool = futures.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
+            try:
                 pending = {
                     pool.submit(run_episode, env_id, name, s, start_index=i, env_kwargs=env_kwargs,
                                 controller_params=controller_params.get(name, {})): (name, i)
@@ -343,6 +352,11 @@ def compare(env_id: str, controllers, *, starts: int = 10, seed: int = 0, out, e
                     results[pending[fut]] = fut.result()
                     if bar is not None:
                         bar.update()
+            except BaseException:
+                # a failed episode or Ctrl-C: drop the queued episodes instead of waiting for them
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+            pool.shutdown()
     finally:
         if bar is not None:
             bar.close()
@@ -379,8 +393,10 @@ def compare(env_id: str, controllers, *, starts: int = 10, seed: int = 0, out, e
 
     files = {"results": out / "results.csv", "summary": out / "summary.md",
              "error_plot": out / "error_vs_time.png", "paths_plot": out / "paths.png"}
-    _atomic_write(files["results"], write_csv)
-    _atomic_write(files["error_plot"], lambda p: plot_errors(traces, p, title=title, tolerance=tolerance))
-    _atomic_write(files["paths_plot"], lambda p: plot_paths(traces, p, title=title))
-    _atomic_write(files["summary"], lambda p: p.write_text(text.getvalue()))
+    _write_all({
+        files["results"]: write_csv,
+        files["error_plot"]: lambda p: plot_errors(traces, p, title=title, tolerance=tolerance),
+        files["paths_plot"]: lambda p: plot_paths(traces, p, title=title),
+        files["summary"]: lambda p: p.write_text(text.getvalue()),
+    })
     return {"rows": rows, "summary": summary, "files": files}

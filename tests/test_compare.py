@@ -80,3 +80,16 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, ar
     assert code == 2
     assert message in err and err.count("\n") == 1
     assert not out.exists() or not any(out.iterdir())
+
+
+def test_a_failure_while_writing_leaves_no_output(tmp_path, monkeypatch):
+    import mjosc.compare as compare_module
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("injected plotting failure")
+
+    monkeypatch.setattr(compare_module, "plot_paths", broken)
+    with pytest.raises(RuntimeError, match="injected"):
+        compare("mjosc/Unicycle-v0", "polar", starts=1, seed=0, out=tmp_path,
+                env_kwargs={"max_episode_steps": 20}, jobs=1, progress=False)
+    assert list(tmp_path.iterdir()) == []

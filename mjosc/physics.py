@@ -407,7 +407,9 @@ def run_closed_loop(
 
     # The twin: same controller, ideal unicycle, exact.
     feedback.reset()  # the same design drives the twin
-    twin_traj = simulate(feedback.system, feedback, x0, max(t[-1], dt), mode=mode)
+    # (classical: an ODE solve; 1e-8 is far below the millimetres compared here)
+    tolerances = {} if sampled else {"rtol": 1e-8, "atol": 1e-10}
+    twin_traj = simulate(feedback.system, feedback, x0, max(t[-1], dt), mode=mode, **tolerances)
     twin_brockett = twin_traj.at(t)
     twin_pose = brockett_to_pose(twin_brockett, goal)
 

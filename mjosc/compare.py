@@ -302,13 +302,13 @@ def compare(env_id: str, controllers, *, starts: int = 10, seed: int = 0, out, e
     if len(set(controllers)) != len(controllers):
         raise MjoscError(f"controllers listed twice: {','.join(controllers)}")
     controller_params = dict(controller_params or {})
+    for name in controller_params:
+        if name not in controllers:
+            raise MjoscError(f"gains given for {name!r}, which is not among --controllers {','.join(controllers)}")
     for name in controllers:
         controller_class(name)  # unknown names fail here, before any worker starts
-    if "ppo" in controllers:
-        # load once here so a missing file or missing extra fails before the workers start
-        from mjosc.controllers.ppo import PPOController
-
-        PPOController(**controller_params.get("ppo", {}))
+        # build each once here: bad gains, a missing PPO file or a missing extra fail before the workers start
+        _controller(name, controller_params.get(name, {}))
     starts = int(starts)
     if starts < 1:
         raise MjoscError(f"--starts must be a positive integer, got {starts}")

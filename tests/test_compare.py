@@ -23,7 +23,7 @@ def test_cli_compare_writes_results_and_summary_for_every_controller(tmp_path, c
     out = tmp_path / "cmp"
     code = cli_main(["compare", "--env", "mjosc/Unicycle-v0", "--controllers", ",".join(CLASSICAL),
                      "--starts", "2", "--seed", "4", "--out", str(out), "--max-steps", "100", "--jobs", "2",
-                     "--quiet"])
+                     "--set", "oscillating.gamma=0.5", "--set", "oscillating.mode=classical", "--quiet"])
     assert code == 0
     rows = read_rows(out / "results.csv")
     assert list(rows[0].keys()) == COLUMNS
@@ -36,6 +36,7 @@ def test_cli_compare_writes_results_and_summary_for_every_controller(tmp_path, c
     summary = (out / "summary.md").read_text()
     for name in CLASSICAL:
         assert f"| {name} |" in summary
+    assert "'gamma': 0.5, 'mode': 'classical'" in summary
     assert (out / "error_vs_time.png").stat().st_size > 10_000
     assert (out / "paths.png").stat().st_size > 10_000
     printed = capsys.readouterr().out
@@ -72,6 +73,9 @@ def test_compare_on_the_rolling_disk_reports_slip(tmp_path):
     (["--starts", "0"], "--starts"),
     (["--controllers", "ppo", "--ppo-policy", "missing.zip"], "not found"),
     (["--preset", "ideal"], "--preset applies to the MuJoCo envs"),
+    (["--set", "oscillating.gamma"], "--set needs CONTROLLER.GAIN=VALUE"),
+    (["--controllers", "polar", "--set", "polar.k_rho=-1"], "polar gains need"),
+    (["--controllers", "polar", "--set", "pomet.k1=1"], "not among --controllers"),
 ])
 def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, argv, message):
     out = tmp_path / "never"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import shlex
 import sys
 
@@ -24,7 +25,29 @@ def add_arguments(parser) -> None:
     parser.add_argument("--max-steps", type=int, default=None, help="episode length in steps (default: the env's)")
     parser.add_argument("--ppo-policy", default=None,
                         help="saved PPO policy .zip for the ppo controller (default docs/ppo_unicycle.zip)")
+    parser.add_argument("--set", action="append", default=[], metavar="CONTROLLER.GAIN=VALUE",
+                        help="a controller gain, e.g. oscillating.mode=classical or oscillating.gamma=0.5 "
+                             "(repeatable; names as in the controller's docstring)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def parse_gains(items) -> dict:
+    """["oscillating.gamma=0.5", ...] -> {"oscillating": {"gamma": 0.5}}; numbers become floats."""
+    gains: dict = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        name, dot, gain = key.partition(".")
+        if not sep or not dot or not name or not gain or not value:
+            raise MjoscError(f"--set needs CONTROLLER.GAIN=VALUE (e.g. oscillating.gamma=0.5), got {item!r}")
+        try:
+            parsed = float(value)
+        except ValueError:
+            parsed = value
+        else:
+            if not math.isfinite(parsed):
+                raise MjoscError(f"--set {item!r}: the value must be finite")
+        gains.setdefault(name.strip(), {})[gain.strip()] = parsed
+    return gains
 
 
 def main(args) -> int:
@@ -43,9 +66,9 @@ def main(args) -> int:
         env_kwargs["max_episode_steps"] = args.max_steps
     if args.jobs is not None and args.jobs < 1:
         raise MjoscError(f"--jobs must be a positive integer, got {args.jobs}")
-    params = {}
+    params = parse_gains(args.set)
     if args.ppo_policy is not None:
-        params["ppo"] = {"policy": args.ppo_policy}
+        params.setdefault("ppo", {})["policy"] = args.ppo_policy
     command = "mjosc " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["compare"] else None
     result = compare(args.env, args.controllers, starts=args.starts, seed=args.seed, out=args.out,
                      env_kwargs=env_kwargs, controller_params=params, jobs=args.jobs,

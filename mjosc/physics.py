@@ -407,9 +407,10 @@ def run_closed_loop(
 
     # The twin: same controller, ideal unicycle, exact.
     feedback.reset()  # the same design drives the twin
-    # (classical: an ODE solve; 1e-8 is far below the millimetres compared here)
+    # (only its values at the record times are used; classical: an ODE solve, and 1e-8 is
+    # far below the millimetres compared here)
     tolerances = {} if sampled else {"rtol": 1e-8, "atol": 1e-10}
-    twin_traj = simulate(feedback.system, feedback, x0, max(t[-1], dt), mode=mode, **tolerances)
+    twin_traj = simulate(feedback.system, feedback, x0, max(t[-1], dt), mode=mode, points_per_interval=2, **tolerances)
     twin_brockett = twin_traj.at(t)
     twin_pose = brockett_to_pose(twin_brockett, goal)
 

@@ -101,12 +101,6 @@ class Robot:
             raise MjoscError(f"sensor {name!r} missing from {self.scene_file}")
         return int(self.model.sensor_adr[sid])
 
-    def _id(self, objtype, name: str) -> int:
-        i = mujoco.mj_name2id(self.model, objtype, name)
-        if i < 0:
-            raise MjoscError(f"{name!r} missing from {self.scene_file}")
-        return int(i)
-
     @staticmethod
     def _set_kv(model: mujoco.MjModel, actuator: str, kv: float) -> None:
         aid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, actuator)

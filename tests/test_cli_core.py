@@ -38,6 +38,19 @@ def test_simulate_classical_matches_api(capsys):
     np.testing.assert_allclose(out["report"][0]["x"], tr.at([2.0])[0], atol=1e-9)
 
 
+def test_negative_values_need_no_equals_sign(capsys):
+    assert main(["simulate", "--system", "brockett", "--x0", "-1,-0.5,.2", "--eps", "1", "--t-final", "1",
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["x0"] == [-1.0, -0.5, 0.2]
+
+
+def test_broken_pipe_is_quiet():
+    cmd = f"{sys.executable} -m mjosc.cli simulate --system brockett --x0 1,1,1 --eps 0.01 --t-final 30 " \
+          "--report-times " + ",".join(str(i / 10) for i in range(300)) + " | head -n 2"
+    result = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, timeout=300)
+    assert "Traceback" not in result.stderr and len(result.stdout.splitlines()) == 2
+
+
 def test_simulate_table(capsys):
     assert main(["simulate", "--system", "integrator3", "--x0", "1,0,0,0,0,1", "--eps", "0.5", "--t-final", "1"]) == 0
     out = capsys.readouterr().out

@@ -72,12 +72,17 @@ def test_same_seed_same_episode(env_id):
 
 @pytest.mark.parametrize("env_id", ["mjosc/Unicycle-v0", "mjosc/RollingDisk-v0"])
 def test_async_vector_env_matches_single_envs(env_id):
-    vec = gym.make_vec(env_id, num_envs=2, vectorization_mode="async")
+    # the workers render too, each making its own GL context lazily; 'spawn' because
+    # other tests in this process have rendered already (see the next test)
+    vec = gym.make_vec(env_id, num_envs=2, vectorization_mode="async", render_mode="rgb_array",
+                       render_size=(96, 64), vector_kwargs={"context": "spawn"})
     try:
         obs, _ = vec.reset(seed=[11, 12])
         actions = np.array([[0.2, 0.4], [-0.3, 0.1]], dtype=np.float32)
         for _ in range(5):
             obs, *_ = vec.step(actions)
+        frames = np.asarray(vec.render())
+        assert frames.shape == (2, 64, 96, 3) and frames.std() > 5
     finally:
         vec.close()
     for i, seed in enumerate((11, 12)):
@@ -87,6 +92,22 @@ def test_async_vector_env_matches_single_envs(env_id):
             single, *_ = env.step(actions[i])
         env.close()
         np.testing.assert_allclose(obs[i], single, rtol=1e-6, atol=1e-6)
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_forked_worker_after_a_parent_render_fails_clearly_instead_of_hanging():
+    env = gym.make("mjosc/RollingDisk-v0", render_mode="rgb_array", render_size=(64, 48))
+    env.reset(seed=0)
+    env.render()  # the parent now owns an EGL context
+    env.close()
+    vec = gym.make_vec("mjosc/RollingDisk-v0", num_envs=1, vectorization_mode="async", render_mode="rgb_array",
+                       render_size=(64, 48), vector_kwargs={"context": "fork"})
+    try:
+        vec.reset(seed=0)
+        with pytest.raises(MjoscError, match="spawn"):
+            vec.render()
+    finally:
+        vec.close()
 
 
 def test_unicycle_step_is_the_exact_arc():

@@ -11,6 +11,7 @@ exactly -- runs alongside, so ``info`` shows how far physics departs from the mo
 from __future__ import annotations
 
 import math
+import os
 
 import mujoco
 import numpy as np
@@ -25,6 +26,22 @@ DEFAULT_DT = 0.02
 #: Action scale when the preset has no limit (the ideal presets): the same as Unicycle-v0.
 DEFAULT_V_MAX = 5.0
 DEFAULT_W_MAX = 6.0
+
+#: The process whose env first made an OpenGL context.  A process forked from it
+#: inherits a GL state that no longer works: rendering there hangs on EGL.
+_GL_PROCESS: int | None = None
+
+
+def _claim_gl() -> None:
+    global _GL_PROCESS
+    if _GL_PROCESS is not None and _GL_PROCESS != os.getpid():
+        raise MjoscError(
+            f"this process was forked from process {_GL_PROCESS} after that one rendered with OpenGL, "
+            "and EGL cannot render in such a child; start the workers with 'spawn' (e.g. "
+            "gymnasium.make_vec(..., vectorization_mode='async', vector_kwargs={'context': 'spawn'})) "
+            "or create the vector env before rendering in the parent"
+        )
+    _GL_PROCESS = os.getpid()
 
 
 class RobotEnv(NonholonomicEnv):
@@ -121,6 +138,7 @@ class RobotEnv(NonholonomicEnv):
         if self._renderer is None:
             from mjosc.render import RunRenderer
 
+            _claim_gl()
             self._renderer = RunRenderer(self.robot, size=self.render_size, camera=self.camera,
                                          ghost=self.ghost, traces=self.traces)
         path = np.array(self._path)

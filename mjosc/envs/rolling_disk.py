@@ -39,6 +39,13 @@ class RollingDiskEnv(RobotEnv):
     from the same start), ``twin_deviation`` (position distance to it, m),
     ``saturated``, ``diverged``, ``preset``.
 
+    ## Rendering and vector envs
+    The renderer (an EGL context) is made on the first ``render()``, so
+    ``gymnasium.make_vec(..., vectorization_mode="async")`` works: each worker makes
+    its own.  A process forked after its parent rendered cannot use EGL; the env
+    then raises :class:`mjosc.errors.MjoscError` (instead of hanging) and the fix
+    is ``vector_kwargs={"context": "spawn"}``.
+
     ## Arguments
     | argument | default | meaning |
     |---|---|---|

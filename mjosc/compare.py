@@ -231,10 +231,13 @@ def plot_errors(traces: dict, path: Path, *, title: str, tolerance: float) -> No
 
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     for i, (name, runs) in enumerate(traces.items()):
-        length = min(len(r["t"]) for r in runs)
-        t = runs[0]["t"][:length]
-        errs = np.maximum(np.array([r["error"][:length] for r in runs]), 1e-12)
-        lo, med, hi = np.percentile(errs, [25, 50, 75], axis=0)
+        # a run that diverged ended early: it counts only while it ran
+        longest = max(runs, key=lambda r: len(r["t"]))
+        t = longest["t"]
+        errs = np.full((len(runs), len(t)), np.nan)
+        for j, r in enumerate(runs):
+            errs[j, : len(r["error"])] = np.maximum(r["error"], 1e-12)
+        lo, med, hi = np.nanpercentile(errs, [25, 50, 75], axis=0)
         color = f"C{i}"
         ax.fill_between(t, lo, hi, color=color, alpha=0.2, lw=0)
         ax.plot(t, med, color=color, lw=1.6, label=name)

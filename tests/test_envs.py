@@ -214,3 +214,24 @@ def test_ideal_disk_tracks_its_twin_under_turning_commands():
         _, _, _, _, info = env.step(np.array([0.2, 0.4 * math.sin(0.1 * k)], dtype=np.float32))
     assert info["twin_deviation"] < 0.02
     assert abs(coords.wrap_angle(info["pose"][2] - info["twin_pose"][2])) < 0.02
+
+
+def test_a_mujoco_reset_truncates_the_episode_as_diverged(tmp_path, monkeypatch):
+    import mujoco
+
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the working directory
+    env = gym.make("mjosc/RollingDisk-v0")
+    model = env.unwrapped.robot.model
+    # explicit Euler with an absurdly stiff velocity servo: MuJoCo finds a bad qacc and resets
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    model.actuator_gainprm[:, 0] = 1e3
+    model.actuator_biasprm[:, 2] = -1e3
+    env.reset(options={"start": (1.0, 1.0, 0.5)})
+    for step in range(200):
+        _, _, terminated, truncated, info = env.step(np.array([0.6, -0.8], dtype=np.float32))
+        if terminated or truncated:
+            break
+    assert truncated and not terminated and info["diverged"]
+    # the reported pose is the last one before MuJoCo's reset, not the reset origin
+    assert math.hypot(*info["pose"][:2]) > 0.1
+    env.close()

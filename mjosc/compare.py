@@ -22,7 +22,7 @@ Per-episode metrics (``results.csv``, one row per controller and start):
 | peak_v, peak_w | max abs(v) (m/s), max abs(w) (rad/s) applied |
 | saturation | fraction of steps whose command was clipped |
 | chattering | sign changes of v plus sign changes of w, per second |
-| lateral_slip_rms, lateral_slip_max | MuJoCo envs: contact-point velocity across the wheel (m/s) |
+| lateral_slip_rms, lateral_slip_max | MuJoCo envs: contact-point velocity across the wheel, sampled at the end of each step (m/s) |
 | twin_deviation_max | MuJoCo envs: max position distance to the kinematic twin (m) |
 """
 

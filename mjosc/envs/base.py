@@ -128,7 +128,7 @@ class NonholonomicEnv(gym.Env, abc.ABC):
     # -- subclass hooks -------------------------------------------------
     @abc.abstractmethod
     def _place(self, pose: np.ndarray) -> dict:
-        """Put the robot at a world pose at rest; return extra info."""
+        """Put the robot at a world pose at rest; return extra info (``sensed_pose``: the pose read back)."""
 
     @abc.abstractmethod
     def _advance(self, v: float, w: float) -> tuple[np.ndarray, dict]:
@@ -209,9 +209,10 @@ class NonholonomicEnv(gym.Env, abc.ABC):
         self._steps = 0
         self._held = 0.0
         extra = self._place(start)
-        self._pose = start
-        self._path = [start.copy()]
-        return self._observe(start, extra)
+        pose = np.asarray(extra.pop("sensed_pose", start), dtype=float)  # a robot reports what its sensors read
+        self._pose = pose
+        self._path = [pose.copy()]
+        return self._observe(pose, extra)
 
     def step(self, action):
         action = np.asarray(action, dtype=float).reshape(-1)

@@ -112,7 +112,7 @@ class RobotEnv(NonholonomicEnv):
         self._pose_now = sensed
         self._twin = np.asarray(pose, float).copy()
         self._twin_path = [self._twin.copy()]
-        return self._physics_info()
+        return {**self._physics_info(), "sensed_pose": sensed}
 
     def _advance(self, v, w):
         v_applied, w_applied, saturated = self.robot.command(self.data, v, w)

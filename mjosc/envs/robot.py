@@ -116,7 +116,13 @@ class RobotEnv(NonholonomicEnv):
 
     def _advance(self, v, w):
         v_applied, w_applied, saturated = self.robot.command(self.data, v, w)
-        mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        # mj_step2, mj_step(n - 1), mj_step1: the same physics as n plain steps, but the
+        # sensors then describe the current state (after mj_step they are one step old).
+        # The state was last made consistent by mj_step1 here or mj_forward at reset.
+        mujoco.mj_step2(self.model, self.data)
+        if self.frame_skip > 1:
+            mujoco.mj_step(self.model, self.data, nstep=self.frame_skip - 1)
+        mujoco.mj_step1(self.model, self.data)
         self._twin = arc_step(self._twin, v_applied, w_applied, self.dt)
         self._twin_path.append(self._twin.copy())
         x, y, th = self.robot.read_pose(self.data)

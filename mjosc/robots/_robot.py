@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from importlib import resources
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -21,8 +22,17 @@ PRESETS = ("ideal", "realistic")
 
 
 def asset_path(filename: str):
-    """Context manager giving a real file path of an MJCF asset (works from a wheel)."""
-    return resources.as_file(resources.files("mjosc.assets").joinpath(filename))
+    """Context manager giving a real file path of an MJCF asset.
+
+    An installed mjosc (wheel or editable) has the assets as the package
+    ``mjosc.assets``; a bare source checkout on ``sys.path`` has them in the
+    top-level ``assets/`` beside the ``mjosc/`` folder.
+    """
+    try:
+        root = resources.files("mjosc.assets")
+    except ModuleNotFoundError:
+        root = Path(__file__).resolve().parents[2] / "assets"
+    return resources.as_file(root.joinpath(filename))
 
 
 def load_model(filename: str) -> mujoco.MjModel:

@@ -10,7 +10,8 @@ The standard run: the ideal rolling disk from (1, 1, 0.5) to the origin, eps = 0
 
 from __future__ import annotations
 
-from mjosc.commands.render import add_run_arguments, add_video_arguments, report, run_from_args, video_options
+from mjosc.commands.render import add_video_arguments, report, video_options
+from mjosc.commands.run import add_run_arguments, run_from_args
 
 DEMO_RUN = {"robot": "disk", "preset": "ideal", "start": "1,1,0.5", "goal": "0,0,0", "eps": "0.5",
             "duration": "15", "mode": "sampled"}
@@ -25,5 +26,5 @@ def add_arguments(parser) -> None:
 
 def main(args) -> int:
     video = video_options(args)
-    run = run_from_args(args)
+    run = run_from_args(args, progress=not args.quiet)
     return report(args, run, video)

@@ -19,42 +19,10 @@ import sys
 import time
 
 from mjosc.commands._parse import floats, positive
-from mjosc.errors import MjoscError
+from mjosc.commands.run import add_run_arguments, run_from_args
 
 CAMERAS = ("track", "overview", "fit")
 QUALITY_NAMES = ("fast", "pretty")
-
-
-def add_run_arguments(parser, *, defaults: dict | None = None) -> None:
-    """The run's options (as ``mjosc run``); ``defaults`` makes them optional (``mjosc demo``)."""
-    defaults = defaults or {}
-
-    def option(name, **kwargs):
-        key = name.lstrip("-").replace("-", "_")
-        if key in defaults:
-            kwargs["default"] = defaults[key]
-        elif kwargs.get("default") is None and not kwargs.get("optional"):
-            kwargs["required"] = True
-        kwargs.pop("optional", None)
-        if kwargs.get("default") is not None:
-            kwargs["help"] = f"{kwargs['help']} (default {kwargs['default']})"
-        parser.add_argument(name, **kwargs)
-
-    option("--robot", choices=("disk", "diffdrive"), help="which MuJoCo robot")
-    option("--preset", default="ideal", choices=("ideal", "realistic"), help="contact and actuator settings")
-    option("--start", metavar="X,Y,TH", help="start pose in the world frame")
-    option("--goal", default="0,0,0", metavar="X,Y,TH", help="goal pose")
-    option("--eps", optional=True, help="sampling interval in seconds (required unless --fit-limits)")
-    option("--gamma", default="1", help="Lyapunov scale, V = gamma |x|^2 / 2")
-    option("--duration", help="simulated time in seconds")
-    option("--mode", default="sampled", choices=("sampled", "classical"),
-           help="gains frozen at sampling instants or re-evaluated continuously")
-    parser.add_argument("--branch", default=None, choices=("+", "-", "min"),
-                        help="amplitude root (default: min sampled, + classical)")
-    parser.add_argument("--chassis", default=None, choices=("free", "planar"),
-                        help="diffdrive chassis (default planar for ideal, free for realistic)")
-    parser.add_argument("--fit-limits", action="store_true",
-                        help="choose gamma and eps so that the predicted peaks of |v|, |w| stay within the robot's limits")
 
 
 def add_video_arguments(parser, *, out_default: str | None = None) -> None:
@@ -91,35 +59,6 @@ def video_options(args) -> dict:
     size = render.parse_size(args.size)
     fps = positive(floats(args.fps, name="--fps", length=1)[0], name="--fps")
     return dict(out=out, size=size, fps=fps)
-
-
-def run_from_args(args):
-    """The closed-loop run the options describe (mirrors ``mjosc run``)."""
-    from mjosc.physics import choose_gamma_eps, run_closed_loop
-    from mjosc.robots import make_robot
-
-    start = floats(args.start, name="--start", length=3)
-    goal = floats(args.goal, name="--goal", length=3)
-    duration = positive(floats(args.duration, name="--duration", length=1)[0], name="--duration")
-    options = {}
-    if args.chassis is not None:
-        if args.robot != "diffdrive":
-            raise MjoscError("--chassis applies to --robot diffdrive only; drop it for the disk")
-        options["chassis"] = args.chassis
-    robot = make_robot(args.robot, preset=args.preset, **options)
-    if args.fit_limits:
-        if robot.v_max is None or robot.w_max is None:
-            raise MjoscError(f"--fit-limits needs speed limits; the {args.preset} {args.robot} has none: "
-                             "use --preset realistic")
-        choice = choose_gamma_eps(start, goal, v_max=robot.v_max, w_max=robot.w_max, branch=args.branch or "min")
-        eps, gamma = choice.eps, choice.gamma
-    else:
-        if args.eps is None:
-            raise MjoscError("--eps is required (or give --fit-limits to choose it from the robot's limits)")
-        eps = positive(floats(args.eps, name="--eps", length=1)[0], name="--eps")
-        gamma = positive(floats(args.gamma, name="--gamma", length=1)[0], name="--gamma")
-    return run_closed_loop(robot, start=start, goal=goal, eps=eps, duration=duration, mode=args.mode,
-                           gamma=gamma, branch=args.branch, progress=not args.quiet)
 
 
 def render_from_args(args, run, video: dict):
@@ -165,5 +104,5 @@ def report(args, run, video: dict) -> int:
 
 def main(args) -> int:
     video = video_options(args)
-    run = run_from_args(args)
+    run = run_from_args(args, progress=not args.quiet)
     return report(args, run, video)

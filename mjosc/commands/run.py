@@ -16,30 +16,45 @@ from mjosc.commands._parse import floats, positive
 from mjosc.errors import MjoscError
 
 
-def add_arguments(parser) -> None:
-    parser.add_argument("--robot", required=True, choices=("disk", "diffdrive"), help="which MuJoCo robot")
-    parser.add_argument("--preset", default="ideal", choices=("ideal", "realistic"),
-                        help="contact and actuator settings (default ideal)")
-    parser.add_argument("--start", required=True, metavar="X,Y,TH",
-                        help="start pose in the world frame (write --start=-1,0,0 when it begins with a minus)")
-    parser.add_argument("--goal", default="0,0,0", metavar="X,Y,TH",
-                        help="goal pose (default 0,0,0; --goal=-1,0,0 for a leading minus)")
-    parser.add_argument("--eps", default=None, help="sampling interval in seconds (required unless --fit-limits)")
-    parser.add_argument("--gamma", default="1", help="Lyapunov scale, V = gamma |x|^2 / 2 (default 1)")
-    parser.add_argument("--duration", required=True, help="simulated time in seconds")
-    parser.add_argument("--mode", default="sampled", choices=("sampled", "classical"),
-                        help="gains frozen at sampling instants (default) or re-evaluated continuously")
+def add_run_arguments(parser, *, defaults: dict | None = None) -> None:
+    """The run's options (as ``mjosc run``); ``defaults`` makes them optional (``mjosc demo``)."""
+    defaults = defaults or {}
+
+    def option(name, **kwargs):
+        key = name.lstrip("-").replace("-", "_")
+        if key in defaults:
+            kwargs["default"] = defaults[key]
+        elif kwargs.get("default") is None and not kwargs.get("optional"):
+            kwargs["required"] = True
+        kwargs.pop("optional", None)
+        if kwargs.get("default") is not None:
+            kwargs["help"] = f"{kwargs['help']} (default {kwargs['default']})"
+        parser.add_argument(name, **kwargs)
+
+    option("--robot", choices=("disk", "diffdrive"), help="which MuJoCo robot")
+    option("--preset", default="ideal", choices=("ideal", "realistic"), help="contact and actuator settings")
+    option("--start", metavar="X,Y,TH", help="start pose in the world frame")
+    option("--goal", default="0,0,0", metavar="X,Y,TH", help="goal pose")
+    option("--eps", optional=True, help="sampling interval in seconds (required unless --fit-limits)")
+    option("--gamma", default="1", help="Lyapunov scale, V = gamma |x|^2 / 2")
+    option("--duration", help="simulated time in seconds")
+    option("--mode", default="sampled", choices=("sampled", "classical"),
+           help="gains frozen at sampling instants or re-evaluated continuously")
     parser.add_argument("--branch", default=None, choices=("+", "-", "min"),
                         help="amplitude root (default: min sampled, + classical)")
     parser.add_argument("--chassis", default=None, choices=("free", "planar"),
                         help="diffdrive chassis (default planar for ideal, free for realistic)")
     parser.add_argument("--fit-limits", action="store_true",
-                        help="choose gamma and eps so that the predicted peaks of |v|, |w| stay within "
-                             "the robot's limits")
+                        help="choose gamma and eps so that the predicted peaks of |v|, |w| stay within the robot's limits")
+
+
+def add_arguments(parser) -> None:
+    add_run_arguments(parser)
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
 
-def main(args) -> int:
+def run_from_args(args, *, progress: bool = True):
+    """The closed-loop run the options describe (``mjosc run``, ``render``, ``demo``)."""
     from mjosc.physics import choose_gamma_eps, run_closed_loop
     from mjosc.robots import make_robot
 
@@ -56,16 +71,19 @@ def main(args) -> int:
         if robot.v_max is None or robot.w_max is None:
             raise MjoscError(f"--fit-limits needs speed limits; the {args.preset} {args.robot} has none: "
                              "use --preset realistic")
-        choice = choose_gamma_eps(start, goal, v_max=robot.v_max, w_max=robot.w_max,
-                                  branch=args.branch or "min")
+        choice = choose_gamma_eps(start, goal, v_max=robot.v_max, w_max=robot.w_max, branch=args.branch or "min")
         eps, gamma = choice.eps, choice.gamma
     else:
         if args.eps is None:
             raise MjoscError("--eps is required (or give --fit-limits to choose it from the robot's limits)")
         eps = positive(floats(args.eps, name="--eps", length=1)[0], name="--eps")
         gamma = positive(floats(args.gamma, name="--gamma", length=1)[0], name="--gamma")
-    run = run_closed_loop(robot, start=start, goal=goal, eps=eps, duration=duration, mode=args.mode,
-                          gamma=gamma, branch=args.branch, progress=not args.json)
+    return run_closed_loop(robot, start=start, goal=goal, eps=eps, duration=duration, mode=args.mode,
+                           gamma=gamma, branch=args.branch, progress=progress)
+
+
+def main(args) -> int:
+    run = run_from_args(args, progress=not args.json)
     if args.json:
         print(json.dumps(run.metrics, indent=2))
     else:

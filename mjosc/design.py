@@ -108,38 +108,68 @@ def check_frequencies(frequencies, count: int) -> np.ndarray:
 # -- eq. Sigma1 -------------------------------------------------------------
 
 class _Geometry:
-    """Fields, Jacobians and brackets at one x, computed once per solve."""
+    """Fields, Jacobians and brackets at one x, as arrays, computed once per solve."""
 
     def __init__(self, system: DriftlessSystem, x: np.ndarray, S):
-        self.m = system.m
+        self.m = m = system.m
         self.S = list(S)
         self.F = system.field_matrix(x)  # (n, m)
-        self.J = [system.jacobian(i, x) for i in range(system.m)]
-        self.pairs = all_pairs(system.m)
+        self.J = [system.jacobian(i, x) for i in range(m)]
+        self.pairs = all_pairs(m)
         self.brackets = {p: lie_bracket(system, *p, x) for p in self.pairs}
-        # second[i][j] = (df_j/dx) f_i
+        n = self.F.shape[0]
+        # second[i, j] = (df_j/dx) f_i, flattened over (i, j) for the quadratic term
         self.second = np.einsum("jab,bi->ija", np.array(self.J), self.F)  # (m, m, n)
-        self.A = np.column_stack([self.F] + [self.brackets[p] for p in self.S])
+        self.second_flat = self.second.reshape(m * m, n).T  # (n, m*m)
+        self.second_sym = self.second + self.second.transpose(1, 0, 2)  # for the Jacobian
+        self.B_S = np.column_stack([self.brackets[p] for p in self.S]) if self.S else np.zeros((n, 0))
+        self.B_all = np.column_stack([self.brackets[p] for p in self.pairs]) if self.pairs else np.zeros((n, 0))
+        self.I = np.array([i for i, _ in self.pairs], int)
+        self.Jx = np.array([j for _, j in self.pairs], int)
+        # R[i, s] = 1 when the pair s of S has second index i: r = R (a / k)
+        self.R = np.zeros((m, len(self.S)))
+        for s_index, (_, l) in enumerate(self.S):
+            self.R[l, s_index] = 1.0
+        self.A = np.column_stack([self.F, self.B_S])
 
 
 def sigma1_lhs(geometry: _Geometry, eps: float, v, a, k) -> np.ndarray:
-    """Left-hand side of eq. ``Sigma1`` for coefficients (v, a, k)."""
+    """Left-hand side of eq. ``Sigma1`` for coefficients (v, a, k).
+
+    F v + eps/(4 pi) sum_S a^2/k [f_j, f_l] + eps/2 sum_ij v_i v_j (df_j/dx) f_i
+    + eps/(2 pi) sum_{i<j} (v_j r_i - v_i r_j) [f_i, f_j],  r_i = sum_{(q, i) in S} a_qi / k_qi.
+    """
+    g = geometry
     v = np.asarray(v, float)
     a = np.asarray(a, float)
     k = np.asarray(k, float)
-    out = geometry.F @ v
-    for s, pair in enumerate(geometry.S):
-        out = out + eps / (4 * np.pi) * a[s] ** 2 / k[s] * geometry.brackets[pair]
-    out = out + 0.5 * eps * np.einsum("i,j,ija->a", v, v, geometry.second)
-    # sum over (q, i) in S of a_qi / k_qi, for each second index i
-    ratio_by_second = np.zeros(geometry.m)
-    for s, (q, l) in enumerate(geometry.S):
-        ratio_by_second[l] += a[s] / k[s]
-    for i, j in geometry.pairs:
-        coeff = v[j] * ratio_by_second[i] - v[i] * ratio_by_second[j]
-        if coeff != 0.0:
-            out = out + eps / (2 * np.pi) * coeff * geometry.brackets[(i, j)]
-    return out
+    r = g.R @ (a / k)
+    coeff = v[g.Jx] * r[g.I] - v[g.I] * r[g.Jx]
+    return (
+        g.F @ v
+        + eps / (4 * np.pi) * (g.B_S @ (a * a / k))
+        + 0.5 * eps * (g.second_flat @ np.outer(v, v).ravel())
+        + eps / (2 * np.pi) * (g.B_all @ coeff)
+    )
+
+
+def sigma1_jacobian(geometry: _Geometry, eps: float, v, a, k) -> np.ndarray:
+    """d LHS(Sigma1) / d(v, a) at fixed k, shape (n, m + |S|) (the LHS is quadratic)."""
+    g = geometry
+    v = np.asarray(v, float)
+    a = np.asarray(a, float)
+    k = np.asarray(k, float)
+    m, p = g.m, len(a)
+    r = g.R @ (a / k)
+    # d coeff / d v and d coeff / d a for coeff_pair = v_J r_I - v_I r_J
+    dcoeff_dv = np.zeros((len(g.pairs), m))
+    rows = np.arange(len(g.pairs))
+    dcoeff_dv[rows, g.Jx] += r[g.I]
+    dcoeff_dv[rows, g.I] -= r[g.Jx]
+    dcoeff_da = (v[g.Jx, None] * g.R[g.I] - v[g.I, None] * g.R[g.Jx]) / k[None, :] if p else np.zeros((len(g.pairs), 0))
+    dv = g.F + 0.5 * eps * np.einsum("j,qja->aq", v, g.second_sym) + eps / (2 * np.pi) * (g.B_all @ dcoeff_dv)
+    da = eps / (2 * np.pi) * g.B_S * (a / k)[None, :] + eps / (2 * np.pi) * (g.B_all @ dcoeff_da)
+    return np.hstack([dv, da])
 
 
 def sigma1_residual(system: DriftlessSystem, x, eps: float, gains: Gains, V=None) -> float:
@@ -187,18 +217,55 @@ def _solve_one(geometry, grad, eps, kbar, signs, tol, k_signs=None, max_iter=200
     def equations(z):
         return sigma1_lhs(geometry, eps, z[:m], z[m:], k) + grad
 
+    def jacobian(z):
+        return sigma1_jacobian(geometry, eps, z[:m], z[m:], k)
+
     z0 = np.concatenate([v, a])
     best = z0
     best_res = np.linalg.norm(equations(z0))
     if best_res > tol:
         for z_start in (z0, np.concatenate([v, a + 1e-3 * signs])):
-            sol = optimize.root(equations, z_start, method="hybr", options={"xtol": 1e-15})
+            sol = optimize.root(equations, z_start, jac=jacobian, method="hybr", options={"xtol": 1e-13})
             res = np.linalg.norm(equations(sol.x))
             if np.all(np.isfinite(sol.x)) and res < best_res:
                 best, best_res = sol.x, res
             if best_res <= tol:
                 break
     return best[:m], best[m:], k, best_res
+
+
+def _newton_from(geometry, grad, eps, guess: Gains):
+    """Newton (hybr) on eq. ``Sigma1`` in (v, a) with k held at the guess's."""
+    m = geometry.m
+    k = np.asarray(guess.k, float)
+
+    def equations(z):
+        return sigma1_lhs(geometry, eps, z[:m], z[m:], k) + grad
+
+    def jacobian(z):
+        return sigma1_jacobian(geometry, eps, z[:m], z[m:], k)
+
+    # Plain Newton: from a nearby solution it converges quadratically in a few steps.
+    z = np.concatenate([np.asarray(guess.v, float), np.asarray(guess.a, float)])
+    residual = equations(z)
+    res = float(np.linalg.norm(residual))
+    for _ in range(12):
+        if res <= 1e-14 * (1.0 + float(np.linalg.norm(grad))):
+            break
+        try:
+            step = np.linalg.solve(jacobian(z), residual)
+        except np.linalg.LinAlgError:
+            return None
+        z = z - step
+        residual = equations(z)
+        new_res = float(np.linalg.norm(residual))
+        if not np.isfinite(new_res) or new_res >= res:
+            res = min(res, new_res) if np.isfinite(new_res) else res
+            break
+        res = new_res
+    if not np.all(np.isfinite(z)):
+        return None
+    return z[:m], z[m:], float(np.linalg.norm(equations(z)))
 
 
 def solve_gains(
@@ -211,6 +278,7 @@ def solve_gains(
     frequencies=None,
     branch: str = "+",
     tol: float = 1e-10,
+    guess: Gains | None = None,
 ) -> Gains:
     """Solve eq. ``Sigma1`` for (v, a, k) at x.
 
@@ -229,6 +297,11 @@ def solve_gains(
         over all sign patterns, for |S| <= 4).
     tol:
         Largest accepted residual, relative to max(1, |grad V(x)|).
+    guess:
+        A solution at a nearby state (branch "+" or "-"): Newton's method starts
+        from it with its k, which follows one root continuously along a
+        trajectory and is much cheaper than the full search; when it fails (or
+        leaves the branch) the full search runs.
 
     Raises GainsError (carrying x, eps and the residual reached) when no
     solution is found.
@@ -250,6 +323,12 @@ def solve_gains(
             "choose other pairs S or a state inside the domain",
             x=x, eps=eps, residual=float("inf"),
         )
+    if guess is not None and branch != "min" and list(guess.S) == list(S):
+        warm = _newton_from(geometry, grad, eps, guess)
+        if warm is not None:
+            v, a, res = warm
+            if res <= tol * scale and np.all((1.0 if branch == "+" else -1.0) * a >= -1e-12):
+                return Gains(v=v, a=a, k=np.asarray(guess.k, int).copy(), S=S, residual=float(res), x=x, eps=eps)
     if branch == "min" and len(S) <= 4:
         patterns = [np.array(p, float) for p in itertools.product((1.0, -1.0), repeat=len(S))]
     elif branch == "-":

@@ -108,6 +108,7 @@ class OscillatingFeedback:
             raise MjoscError("closed_form=True is only available for the Brockett integrator")
         self.closed_form = bool(closed_form)
         self._frozen: tuple[int, Gains] | None = None
+        self._previous: Gains | None = None  # last classical gains (warm start)
 
     @property
     def gamma(self) -> float | None:
@@ -123,14 +124,28 @@ class OscillatingFeedback:
             self.system, x, self.eps, self.V, S=self.S, frequencies=self.frequencies, branch=self.branch
         )
 
+    def _classical_gains(self, x) -> Gains:
+        """Gains along a classical solution: the general solver follows the root of the
+        previous call (Newton from it), so consecutive states keep one continuous root."""
+        if self.closed_form or self.branch == "min":
+            return self.gains(x)
+        x = as_state(x, self.system.n)
+        gains = solve_gains(
+            self.system, x, self.eps, self.V, S=self.S, frequencies=self.frequencies, branch=self.branch,
+            guess=self._previous,
+        )
+        self._previous = gains
+        return gains
+
     def interval_index(self, t: float) -> int:
         """j with t in [j eps, (j + 1) eps), robust to rounding at the ends."""
         j = math.floor(t / self.eps + 1e-12)
         return max(j, 0)
 
     def reset(self) -> None:
-        """Forget the gains frozen for the current interval (start of a new run)."""
+        """Forget the gains frozen for the current interval and the last classical gains (new run)."""
         self._frozen = None
+        self._previous = None
 
     def control(self, t: float, x) -> np.ndarray:
         """u(t, x) of eq. ``S1``.
@@ -144,7 +159,7 @@ class OscillatingFeedback:
         if not math.isfinite(t):
             raise MjoscError(f"t must be finite, got {t!r}")
         if self.mode == "classical":
-            gains = self.gains(x)
+            gains = self._classical_gains(x)
         else:
             j = self.interval_index(t)
             if self._frozen is None or self._frozen[0] != j:

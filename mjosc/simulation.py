@@ -161,6 +161,7 @@ def simulate(
             S=feedback.S, frequencies=feedback.frequencies, closed_form=feedback.closed_form,
         )
     eps = feedback.eps
+    feedback.reset()  # a run starts with no frozen or followed gains
     try:
         t_final = float(t_final)
     except (TypeError, ValueError):

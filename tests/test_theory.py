@@ -176,3 +176,37 @@ def test_steering_lemma_hits_target():
             np.testing.assert_allclose(end, x_end, atol=1e-12)
     with pytest.raises(MjoscError, match="sign of D"):
         brockett_steering([0, 0, 0], [0, 0, 1], 1.0, k=1)
+
+
+def test_sigma1_jacobian_matches_finite_differences():
+    from mjosc.design import _Geometry, sigma1_jacobian, sigma1_lhs
+
+    s = systems.nonholonomic_integrator(3)
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=6)
+    geometry = _Geometry(s, x, lie.choose_brackets(s))
+    v, a, k = rng.normal(size=3), rng.normal(size=3), np.array([1, -2, 3])
+    z = np.concatenate([v, a])
+    h = 1e-6
+    numeric = np.column_stack([
+        (sigma1_lhs(geometry, 0.7, *np.split(z + h * e, [3]), k) - sigma1_lhs(geometry, 0.7, *np.split(z - h * e, [3]), k))
+        / (2 * h)
+        for e in np.eye(6)
+    ])
+    np.testing.assert_allclose(sigma1_jacobian(geometry, 0.7, v, a, k), numeric, atol=1e-8)
+
+
+def test_classical_gains_follow_one_root_and_solve_sigma1():
+    s = systems.nonholonomic_integrator(3)
+    fb = mjosc.OscillatingFeedback(s, 0.5, mode="classical")
+    x = np.array([0.5, -0.3, 0.8, 1.0, -0.6, 0.4])
+    previous = None
+    for _ in range(20):
+        fb.control(0.0, x)
+        g = fb._previous
+        assert g.residual <= 1e-10 and np.all(g.a >= -1e-12)  # branch "+"
+        if previous is not None:
+            assert g.k.tolist() == previous.k.tolist()  # a small step keeps the root
+            assert np.abs(g.a - previous.a).max() < 0.05
+        previous = g
+        x = x * 0.99

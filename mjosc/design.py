@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize
 
-from mjosc.errors import GainsError, MjoscError
+from mjosc.errors import GainsError, MjoscError, positive_number
 from mjosc.lie import all_pairs, bracket_matrix, lie_bracket
 from mjosc.lyapunov import LyapunovFunction, as_lyapunov
 from mjosc.systems import DriftlessSystem, as_state
@@ -79,13 +79,7 @@ def check_branch(branch: str) -> str:
 
 
 def check_eps(eps) -> float:
-    try:
-        value = float(eps)
-    except (TypeError, ValueError):
-        raise MjoscError(f"eps must be a positive number, got {eps!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise MjoscError(f"eps must be a positive finite number, got {eps!r}")
-    return value
+    return positive_number(eps, "eps")
 
 
 def default_frequencies(count: int) -> np.ndarray:

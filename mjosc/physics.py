@@ -38,7 +38,7 @@ import numpy as np
 
 from mjosc.coords import brockett_to_pose, from_goal_frame, pose_to_brockett, to_goal_frame, wrap_angle
 from mjosc.design import brockett_gains, check_eps
-from mjosc.errors import MjoscError
+from mjosc.errors import MjoscError, positive_number
 from mjosc.feedback import OscillatingFeedback, check_mode, control_from_gains
 from mjosc.lyapunov import scaled
 from mjosc.robots import ROBOTS, Robot, make_robot
@@ -133,16 +133,6 @@ def _as_pose(value, name: str) -> np.ndarray:
     return arr
 
 
-def _positive(value, name: str) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise MjoscError(f"{name} must be a positive number, got {value!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise MjoscError(f"{name} must be a positive finite number, got {value!r}")
-    return value
-
-
 def _warning_counts(data: mujoco.MjData) -> dict:
     return {
         mujoco.mjtWarning(i).name: int(data.warning[i].number)
@@ -222,11 +212,11 @@ def run_closed_loop(
     else:
         raise MjoscError(f"robot must be a name ({', '.join(ROBOTS)}) or a robot object, got {robot_or_name!r}")
     eps = check_eps(eps)
-    duration = _positive(duration, "duration")
+    duration = positive_number(duration, "duration")
     mode = check_mode(mode)
-    gamma = _positive(gamma, "gamma")
-    record_hz = _positive(record_hz, "record_hz")
-    control_dt = robot.control_dt if control_dt is None else _positive(control_dt, "control_dt")
+    gamma = positive_number(gamma, "gamma")
+    record_hz = positive_number(record_hz, "record_hz")
+    control_dt = robot.control_dt if control_dt is None else positive_number(control_dt, "control_dt")
     start = _as_pose(start, "start")
     goal = _as_pose(goal, "goal")
     feedback = _feedback(eps, gamma, mode, branch)
@@ -512,14 +502,14 @@ def kinematic_peaks(start, goal=(0.0, 0.0, 0.0), *, eps: float, gamma: float = 1
     below ``settle`` times its start value, at most 400 intervals).
     """
     eps = check_eps(eps)
-    gamma = _positive(gamma, "gamma")
+    gamma = positive_number(gamma, "gamma")
     start = _as_pose(start, "start")
     goal = _as_pose(goal, "goal")
     q = to_goal_frame(start, goal)
     q[2] = wrap_angle(q[2])
     x = pose_to_brockett(from_goal_frame(q, goal), goal)
     norm0 = max(float(np.linalg.norm(x)), 1e-300)
-    n_max = 400 if horizon is None else max(1, math.ceil(_positive(horizon, "horizon") / eps - 1e-9))
+    n_max = 400 if horizon is None else max(1, math.ceil(positive_number(horizon, "horizon") / eps - 1e-9))
     s = np.linspace(0.0, eps, int(points_per_interval), endpoint=False)
     V = scaled(gamma)
     v_peak = w_peak = 0.0
@@ -570,14 +560,14 @@ def choose_gamma_eps(start, goal=(0.0, 0.0, 0.0), *, v_max: float, w_max: float,
     leaves room for the physical robot deviating from the kinematic one.
     Raises MjoscError when even eps_max does not fit.
     """
-    v_max = _positive(v_max, "v_max")
-    w_max = _positive(w_max, "w_max")
-    margin = _positive(margin, "margin")
-    contraction = _positive(contraction, "contraction")
+    v_max = positive_number(v_max, "v_max")
+    w_max = positive_number(w_max, "w_max")
+    margin = positive_number(margin, "margin")
+    contraction = positive_number(contraction, "contraction")
     if contraction > 1.0:
         raise MjoscError(f"contraction = gamma eps must lie in (0, 1], got {contraction!r}")
-    eps_min, eps_max = _positive(eps_min, "eps_min"), _positive(eps_max, "eps_max")
-    growth, resolution = _positive(growth, "growth"), _positive(resolution, "resolution")
+    eps_min, eps_max = positive_number(eps_min, "eps_min"), positive_number(eps_max, "eps_max")
+    growth, resolution = positive_number(growth, "growth"), positive_number(resolution, "resolution")
     if growth <= 1.0:
         raise MjoscError(f"growth must be > 1, got {growth!r}")
     start = _as_pose(start, "start")

@@ -23,7 +23,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from mjosc.design import Gains, brockett_gains
-from mjosc.errors import MjoscError
+from mjosc.errors import MjoscError, positive_number
 from mjosc.feedback import OscillatingFeedback, check_mode, control_from_gains
 
 
@@ -162,12 +162,7 @@ def simulate(
         )
     eps = feedback.eps
     feedback.reset()  # a run starts with no frozen or followed gains
-    try:
-        t_final = float(t_final)
-    except (TypeError, ValueError):
-        raise MjoscError(f"t_final must be a positive number, got {t_final!r}") from None
-    if not math.isfinite(t_final) or t_final <= 0:
-        raise MjoscError(f"t_final must be a positive finite number, got {t_final!r}")
+    t_final = positive_number(t_final, "t_final")
     if int(points_per_interval) < 2:
         raise MjoscError(f"points_per_interval must be >= 2, got {points_per_interval!r}")
     points_per_interval = int(points_per_interval)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from mjosc.errors import MjoscError
+from mjosc.errors import MjoscError, positive_number
 
 
 def floats(text: str, *, name: str, length: int | None = None) -> list[float]:
@@ -23,7 +23,4 @@ def floats(text: str, *, name: str, length: int | None = None) -> list[float]:
 
 
 def positive(value: float, *, name: str) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value <= 0:
-        raise MjoscError(f"{name} must be a positive finite number, got {value!r}")
-    return value
+    return positive_number(value, name)

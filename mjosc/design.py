@@ -37,7 +37,7 @@ import numpy as np
 from scipy import optimize
 
 from mjosc.errors import GainsError, MjoscError, positive_number
-from mjosc.lie import all_pairs, bracket_matrix, lie_bracket
+from mjosc.lie import all_pairs, lie_bracket
 from mjosc.lyapunov import LyapunovFunction, as_lyapunov
 from mjosc.systems import DriftlessSystem, as_state
 

@@ -6,9 +6,28 @@ working).  The command line turns these into one line on stderr and exit
 code 2.
 """
 
+import re
+
 
 class MjoscError(ValueError):
-    """Bad input or an unsolvable request; the message names the value and the fix."""
+    """Bad input or an unsolvable request; the message names the value and the fix.
+
+    ``parameters``: the names of the inputs the message names (e.g. ``("eps",)``), so that a
+    caller that knows them by other names can say them its way (:meth:`renamed`; the command
+    line names its flags).
+    """
+
+    def __init__(self, message: str = "", *, parameters: tuple[str, ...] = ()):
+        super().__init__(message)
+        self.parameters = tuple(parameters)
+
+    def renamed(self, names) -> "MjoscError":
+        """The same error with each of its parameters that ``names`` maps (e.g. {"eps": "--eps"}) said that way."""
+        message = str(self)
+        for parameter in self.parameters:
+            if parameter in names:
+                message = re.sub(rf"(?<![\w-]){re.escape(parameter)}(?![\w-])", names[parameter], message)
+        return MjoscError(message, parameters=tuple(names.get(p, p) for p in self.parameters))
 
 
 class RankConditionError(MjoscError):

@@ -27,16 +27,8 @@ from __future__ import annotations
 import argparse
 import json
 
-from mjosc.checks import bounded_count
-from mjosc.cli._parse import floats, positive_option
+from mjosc.cli._parse import floats
 from mjosc.errors import MjoscError
-
-
-# Physics steps of one run (duration / timestep, eps / timestep): beyond this a run
-# takes hours and its record does not fit in memory.
-MAX_PHYSICS_STEPS = 50_000_000
-# Poses further out than this (m, rad) lose MuJoCo's float64 precision at the goal's scale.
-MAX_POSE = 1e6
 
 
 class _Explicit(argparse.Action):
@@ -117,115 +109,66 @@ def add_arguments(parser) -> None:
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
 
-def _pose_option(text: str, name: str) -> list[float]:
-    pose = floats(text, name=name, length=3)
-    if max(abs(v) for v in pose) > MAX_POSE:
-        raise MjoscError(f"{name} {text!r} is too far out: |x|, |y| and |theta| must be at most {MAX_POSE:g}")
-    return pose
+#: The API's parameter names as ``mjosc run`` spells them, for its error messages.
+FLAGS = {name: "--" + name.replace("_", "-") for name in (
+    "robot", "preset", "start", "goal", "eps", "gamma", "duration", "mode", "branch", "chassis", "stepping",
+    "limits", "fit_limits", "tol_position", "tol_heading", "sensing", "pose_noise")}
 
 
-def _check_steps(duration: float, eps: float, timestep: float) -> None:
-    """duration and eps against the robot's physics step, before the model runs."""
-    bounded_count(duration / timestep, MAX_PHYSICS_STEPS, f"the physics steps of --duration {duration:g} s "
-                  f"at {timestep:g} s per step", "give a shorter --duration")
-    if eps < timestep:
-        raise MjoscError(f"--eps {eps:g} s is shorter than one physics step of {timestep:g} s; "
-                         f"give --eps as a multiple of {timestep:g}")
-    bounded_count(eps / timestep, MAX_PHYSICS_STEPS, f"the physics steps of one interval --eps {eps:g} s",
-                  "give a smaller --eps")
+def run_options(args) -> dict:
+    """The keyword arguments of the run the options describe: numbers parsed, nothing checked yet
+    (:func:`~mjosc.physics.closed_loop.run_closed_loop` checks them all, once, before any work)."""
+    explicit = getattr(args, "_explicit", set())
+    given = {name: None if text is None else floats(text, name=FLAGS[name])
+             for name, text in (("start", args.start), ("goal", args.goal), ("eps", args.eps),
+                                ("gamma", args.gamma), ("duration", args.duration),
+                                ("tol_position", args.tol_position), ("tol_heading", args.tol_heading),
+                                ("pose_noise", args.pose_noise))}
+    options = {name: value if value is None or name in ("start", "goal", "pose_noise") else _one(value, name)
+               for name, value in given.items()}
+    if args.fit_limits:  # a default eps or gamma (``mjosc demo``) is not a given one
+        options.update({name: None for name in ("eps", "gamma") if FLAGS[name] not in explicit})
+    options.update(preset=args.preset, mode=args.mode, branch=args.branch, fit_limits=args.fit_limits,
+                   stepping=getattr(args, "stepping", "period"), limits=args.limits, sensing=args.sensing)
+    if args.chassis is not None:
+        options["robot_options"] = {"chassis": args.chassis}
+    return options
 
 
-def _design(args, robot, start, goal):
-    """(eps, gamma, limits) from the options: explicit values are kept, --fit-limits fills the others."""
-    eps = None if args.eps is None else positive_option(args.eps, name="--eps")
-    gamma = None if args.gamma is None else positive_option(args.gamma, name="--gamma")
-    limits = args.limits
-    if args.fit_limits:
-        from mjosc.unicycle.limits import choose_gamma_eps
-
-        given = sorted(getattr(args, "_explicit", set()) & {"--eps", "--gamma"})
-        if given:
-            raise MjoscError(f"--fit-limits chooses --eps and --gamma from the robot's limits; drop "
-                             f"{' and '.join(given)} or drop --fit-limits")
-        if robot.v_max is None or robot.w_max is None:
-            raise MjoscError(f"--fit-limits needs speed limits; the {args.preset} {args.robot} has none: "
-                             "use --preset realistic")
-        try:
-            choice = choose_gamma_eps(start, goal, v_max=robot.v_max, w_max=robot.w_max,
-                                      branch=args.branch or "min")
-        except MjoscError as exc:
-            reason = str(exc).split("; raise eps_max")[0]
-            raise MjoscError(f"--fit-limits: {reason}; give a --start closer to --goal, or --eps and --gamma "
-                             "yourself (without --fit-limits)") from None
-        eps, gamma, limits = choice.eps, choice.gamma, limits or "clip"
-    return eps, gamma, limits
-
-
-def _sensing(args, robot):
-    noise = floats(args.pose_noise, name="--pose-noise", length=2)
-    if args.sensing == "ground_truth" and not any(noise):
-        return
-    from mjosc.physics.robots.sensing import PoseSensing
-
-    if min(noise) < 0:
-        raise MjoscError(f"--pose-noise must be two non-negative numbers, got {args.pose_noise!r}")
-    robot.sensing = PoseSensing(kind=args.sensing, noise_position=noise[0], noise_heading=noise[1])
+def _one(values: list[float], name: str) -> float:
+    if len(values) != 1:
+        raise MjoscError(f"{FLAGS[name]} needs one number, got {len(values)}")
+    return values[0]
 
 
 def run_from_args(args, *, progress: bool = True):
-    """The closed-loop run the options describe (``mjosc run``, ``render``, ``demo``)."""
-    from mjosc.physics.closed_loop import run_closed_loop
-    from mjosc.physics.limit_aware import check_limits
-    from mjosc.physics.robots import make_robot
+    """The closed-loop run the options describe (``mjosc run``, ``render``, ``demo``); its errors name the flags."""
+    options = run_options(args)
+    try:
+        if args.robot == "car":
+            return _car_run(args, options, progress)
+        from mjosc.physics.closed_loop import run_closed_loop
 
-    goal = _pose_option(args.goal, "--goal")
-    duration = positive_option(args.duration, name="--duration")
-    options = {}
-    if args.chassis is not None:
-        if args.robot == "disk":
-            raise MjoscError("--chassis applies to --robot diffdrive or car only; drop it for the disk")
-        options["chassis"] = args.chassis
-    robot = make_robot(args.robot, preset=args.preset, **options)
-    if args.robot == "car":
-        return _car_run(args, robot, goal, duration, progress)
-    start = _pose_option(args.start, "--start")
-    tol_position = positive_option(args.tol_position, name="--tol-position")
-    tol_heading = positive_option(args.tol_heading, name="--tol-heading")
-    eps, gamma, limits = _design(args, robot, start, goal)
-    limits = check_limits(limits, robot)
-    if eps is None and limits != "fit":
-        raise MjoscError(f"--eps is required with --limits {limits} (or give --fit-limits to choose it from the "
-                         "robot's limits; on a preset with limits --limits fit plans without it)")
-    if (args.sensing != "ground_truth" or args.pose_noise != "0,0") and limits != "fit":
-        raise MjoscError("--sensing and --pose-noise apply to the limit-aware loop (--limits fit) only")
-    _check_steps(duration, eps if eps is not None else duration, robot.timestep)
-    _sensing(args, robot)
-    return run_closed_loop(robot, start=start, goal=goal, eps=eps, duration=duration, mode=args.mode,
-                           gamma=gamma, branch=args.branch, progress=progress, tol_position=tol_position,
-                           tol_heading=tol_heading, stepping=getattr(args, "stepping", "period"), limits=limits)
+        return run_closed_loop(args.robot, progress=progress, **options)
+    except MjoscError as exc:
+        raise exc.renamed(FLAGS) from None
 
 
-def _car_run(args, robot, goal, duration, progress):
+def _car_run(args, options, progress):
     """The car's run: the degree-2 design in sampled mode, stepped period by period."""
     from mjosc.physics.car_loop import run_car_loop
 
     for flag, given in (("--mode classical", args.mode != "sampled"), ("--fit-limits", args.fit_limits),
-                        ("--stepping interval", getattr(args, "stepping", "period") != "period")):
+                        ("--stepping interval", options["stepping"] != "period"),
+                        ("--limits", args.limits is not None), ("--sensing or --pose-noise",
+                                                                 args.sensing != "ground_truth" or any(
+                                                                     options["pose_noise"]))):
         if given:
             raise MjoscError(f"{flag} is not available for the car (the degree-2 design runs sampled, period "
                              "by period); drop it")
-    if args.eps is None:
-        raise MjoscError("--eps is required for the car (e.g. --eps 2 for the ideal preset, 8 for the realistic one)")
-    start = floats(args.start, name="--start")
-    if len(start) not in (3, 4):
-        raise MjoscError(f"--start for the car needs X,Y,TH or X,Y,TH,PHI, got {len(start)} numbers in {args.start!r}")
-    if max(abs(v) for v in start) > MAX_POSE:
-        raise MjoscError(f"--start {args.start!r} is too far out: each value must be at most {MAX_POSE:g} in size")
-    eps = positive_option(args.eps, name="--eps")
-    gamma = None if args.gamma is None else positive_option(args.gamma, name="--gamma")
-    _check_steps(duration, eps, robot.timestep)
-    return run_car_loop(robot, start=start, goal=goal, eps=eps, duration=duration, gamma=gamma, branch=args.branch,
-                        progress=progress)
+    keep = ("preset", "start", "goal", "eps", "duration", "gamma", "branch", "tol_position", "tol_heading",
+            "robot_options")
+    return run_car_loop("car", progress=progress, **{name: options[name] for name in keep if name in options})
 
 
 def main(args) -> int:

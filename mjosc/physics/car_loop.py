@@ -43,7 +43,7 @@ from mjosc.theory.lyapunov import scaled
 from mjosc.theory.second_order import SECOND_ORDER_BRANCHES
 from mjosc.theory.second_order_feedback import SecondOrderFeedback
 from mjosc.theory.systems import car_to_chained, kinematic_car
-from mjosc.unicycle.coords import from_goal_frame, to_goal_frame, wrap_angle
+from mjosc.unicycle.coords import from_goal_frame_unchecked, to_goal_frame_unchecked, wrap_angle
 
 __all__ = ["CAR_METRIC_KEYS", "CarRunRecord", "car_feedback", "check_car_gamma", "car_twin_path", "run_car_loop"]
 
@@ -121,13 +121,14 @@ def car_twin_path(feedback: SecondOrderFeedback, q0, t) -> np.ndarray:
 
 def _check_start(start, goal, steer_max: float) -> tuple[np.ndarray, np.ndarray]:
     """World start (x, y, theta[, phi]) and goal -> the goal-frame start state (4,), the goal (3,)."""
-    start = np.asarray(start, float)
-    if start.shape == (3,):
-        start = np.append(start, 0.0)
-    start = checks.finite_vector(start, 4, "start", what="x, y, theta[, phi]")
+    if np.shape(start) not in ((3,), (4,)):
+        raise MjoscError(f"start needs (x, y, theta) or (x, y, theta, phi), got {checks.short_repr(start)}",
+                         parameters=("start",))
+    start = checks.finite_vector(np.append(start, 0.0) if np.shape(start) == (3,) else start, 4, "start",
+                                 what="x, y, theta[, phi]")
     goal = checks.pose(goal, "goal")
     check_representable(start, "start")
-    q0 = np.append(to_goal_frame(start[:3], goal), start[3])
+    q0 = np.append(to_goal_frame_unchecked(start[:3], goal), start[3])
     q0[2] = wrap_angle(q0[2])
     if abs(q0[2]) >= math.pi / 2:
         raise MjoscError(f"the car's start heading is {q0[2]:.3g} rad from the goal's; the chained-form chart "
@@ -257,7 +258,7 @@ def _record(robot: Car, spec: _CarSpec, log: _CarLog, messages: list) -> CarRunR
     steps, qpos, pose, state, commanded, applied = (np.array(column) for column in zip(*log.records))
     t = steps * spec.timing.dt
     twin_state = car_twin_path(spec.feedback, spec.start, t)
-    twin_pose = from_goal_frame(twin_state[:, :3], spec.goal)
+    twin_pose = from_goal_frame_unchecked(twin_state[:, :3], spec.goal)
     chained = _chained_or_nan(state, robot.wheelbase)
     finite = bool(np.all(np.isfinite(chained)))
     segments = len(log.saturated)
@@ -275,7 +276,7 @@ def _record(robot: Car, spec: _CarSpec, log: _CarLog, messages: list) -> CarRunR
     feedback = spec.feedback
     return CarRunRecord(
         robot=robot, preset=robot.preset, eps=feedback.eps, mode="sampled", gamma=spec.gamma,
-        start=from_goal_frame(spec.start[:3], spec.goal), goal=spec.goal, t=t, qpos=qpos, pose=pose,
+        start=from_goal_frame_unchecked(spec.start[:3], spec.goal), goal=spec.goal, t=t, qpos=qpos, pose=pose,
         twin_pose=twin_pose, brockett=chained, twin_brockett=car_to_chained(twin_state, robot.wheelbase),
         command=commanded, applied=applied, metrics=metrics, branch=feedback.branch,
         interval_prediction_error=errors, failure=log.failure,
@@ -323,6 +324,9 @@ def run_car_loop(
     if branch is not None:
         checks.choice(branch, SECOND_ORDER_BRANCHES, "branch")
     q0, goal = _check_start(start, goal, robot.steer_max)
+    if eps is None:
+        raise MjoscError("eps is required for the car (e.g. eps 2 for the ideal preset, 8 for the realistic one)",
+                         parameters=("eps",))
     eps = check_eps(eps)
     gamma = check_car_gamma(eps, gamma)
     feedback = car_feedback(robot.wheelbase, eps, gamma, branch)
@@ -349,7 +353,7 @@ def _run(robot: Car, spec: _CarSpec, progress: bool) -> CarRunRecord:
         bar = tqdm(total=spec.timing.n_intervals, desc=f"car eps={spec.feedback.eps:g}", unit="interval",
                    file=sys.stderr, leave=False)
     with mujoco_warnings_to(messages):
-        world = np.append(from_goal_frame(spec.start[:3], spec.goal), spec.start[3])
+        world = np.append(from_goal_frame_unchecked(spec.start[:3], spec.goal), spec.start[3])
         robot.set_state(data, world, v=float(robot.clip(v0, spec.start[3])[0]))
         try:
             log = _loop(robot, model, data, spec, bar)

@@ -24,12 +24,13 @@ import sys
 import mujoco
 import numpy as np
 
+from mjosc.checks import choice, positive_number
 from mjosc.checks import pose as check_pose
-from mjosc.checks import positive_number
 from mjosc.errors import MjoscError
 from mjosc.physics import engine
 from mjosc.physics.control import ARRAY_MATH, SCALAR_MATH, make_kernel
-from mjosc.physics.limit_aware import LIMIT_MODES, check_limits, make_controller, run_limit_aware
+from mjosc.physics.limit_aware import (LIMIT_MODES, check_limits, check_sensing, fit_eq_s1, make_controller,
+                                       run_limit_aware)
 from mjosc.physics.metrics import METRIC_KEYS, drive_metrics, run_metrics
 from mjosc.physics.record import RunRecord
 from mjosc.physics.robots import ROBOTS, Robot, make_robot
@@ -38,7 +39,8 @@ from mjosc.physics.timing import plan_timing, segment_plan
 from mjosc.physics.twin import interval_prediction_errors, make_feedback, twin_path
 from mjosc.theory.design import check_eps
 from mjosc.theory.feedback import check_mode, control_from_gains
-from mjosc.unicycle.coords import from_goal_frame, pose_to_brockett, to_goal_frame, wrap_angle
+from mjosc.unicycle.coords import (from_goal_frame_unchecked, pose_to_brockett_unchecked, to_goal_frame_unchecked,
+                                   wrap_angle)
 
 __all__ = ["RunRecord", "run_closed_loop", "run_closed_loops", "METRIC_KEYS", "STEPPINGS", "MODEL_PARAMS",
            "LIMIT_MODES"]
@@ -87,32 +89,34 @@ def _spec(robot, *, start, goal, eps, duration, mode, gamma, branch, record_hz, 
     period (the controller starts its own intervals); there is no feedback or segment plan.
     """
     fit = limits == "fit"
-    if fit and eps is not None:
-        eps = positive_number(eps, "eps")
-    elif not fit:
-        if eps is None:
-            raise MjoscError(f"eps is required with limits {limits!r} (eq. S1 at the literal eps); "
-                             "only limits 'fit' on a robot with limits plans without it")
-        eps = check_eps(eps)
+    if eps is None and not fit:
+        raise MjoscError(f"eps is required with limits {limits} (eq. S1 at the literal interval); fit_limits "
+                         "chooses it from the robot's speed bounds, and limits fit plans without it on a robot "
+                         "with speed bounds",
+                         parameters=("eps", "limits", "fit_limits"))
+    eps = None if eps is None else positive_number(eps, "eps")
+    choice(stepping, STEPPINGS, "stepping")
     mode = check_mode(mode)
-    if stepping not in STEPPINGS:
-        raise MjoscError(f"unknown stepping {stepping!r}; choose one of {', '.join(STEPPINGS)}")
     if stepping == "interval" and (mode != "sampled" or fit):
-        raise MjoscError("stepping 'interval' needs eq. S1 in sampled mode (limits 'clip' or 'off'): classical "
-                         "gains and the limit-aware design follow the measured state")
+        raise MjoscError("stepping interval needs eq. S1 with mode sampled and limits clip or off: classical "
+                         "gains and the limit-aware design follow the measured state",
+                         parameters=("stepping", "mode", "limits"))
     if fit and mode != "sampled":
-        raise MjoscError("the limit-aware design (limits 'fit') is sampled: drop mode 'classical' or use "
-                         "limits 'clip'")
+        raise MjoscError("the limit-aware design (limits fit) is sampled: drop mode classical or use limits clip",
+                         parameters=("mode", "limits"))
     start, goal = check_pose(start, "start"), check_pose(goal, "goal")
     check_representable(start, "start")
+    check_representable(goal, "goal")
     control_dt = robot.control_dt if control_dt is None else positive_number(control_dt, "control_dt")
     period = max(1, round(control_dt / robot.timestep)) * robot.timestep
-    timing = plan_timing(robot.timestep, period if fit else eps, positive_number(duration, "duration"), control_dt,
-                         positive_number(record_hz, "record_hz"))
-    start_goal = to_goal_frame(start, goal)
+    timing = plan_timing(robot.timestep, period if fit or eps is None else eps,
+                         positive_number(duration, "duration"), control_dt, positive_number(record_hz, "record_hz"))
+    if eps is not None and not fit:
+        eps = check_eps(eps)
+    start_goal = to_goal_frame_unchecked(start, goal)
     start_goal[2] = wrap_angle(start_goal[2])  # wrapped once relative to the goal, then followed continuously
     return engine.RunSpec(
-        start=from_goal_frame(start_goal, goal), goal=np.asarray(goal, float), heading0=float(start_goal[2]),
+        start=from_goal_frame_unchecked(start_goal, goal), goal=np.asarray(goal, float), heading0=float(start_goal[2]),
         feedback=None if fit else make_feedback(eps, positive_number(1.0 if gamma is None else gamma, "gamma"),
                                                  mode, branch), timing=timing,
         plan=None if fit else segment_plan(timing), tol_position=positive_number(tol_position, "tol_position"),
@@ -123,9 +127,9 @@ def _spec(robot, *, start, goal, eps, duration, mode, gamma, branch, record_hz, 
 def _place(robot, model, data, spec: engine.RunSpec) -> None:
     """Put the robot at the start, rolling with the t = 0 command (clipped)."""
     feedback = spec.feedback
-    x0 = pose_to_brockett(spec.start, spec.goal)
+    start_goal = to_goal_frame_unchecked(spec.start, spec.goal)
+    x0 = pose_to_brockett_unchecked(spec.start, spec.goal)
     u0 = control_from_gains(0.0, feedback.gains(x0), feedback.eps, 2)
-    start_goal = to_goal_frame(spec.start, spec.goal)
     across = start_goal[0] * math.sin(start_goal[2]) - start_goal[1] * math.cos(start_goal[2])
     v0, w0, _ = robot.clip(u0[1] + across * u0[0], u0[0])
     mujoco.mj_resetData(model, data)
@@ -157,9 +161,9 @@ def _record(robot, spec: engine.RunSpec, log: engine.RobotLog, messages: list, t
     t = log.record_step * dt
     pose = log.record_pose
     finite = bool(np.all(np.isfinite(log.final_pose)))
-    brockett_states = pose_to_brockett(pose, spec.goal) if finite else np.full_like(pose, np.nan)
+    brockett_states = pose_to_brockett_unchecked(pose, spec.goal) if finite else np.full_like(pose, np.nan)
     if twin is None:
-        twin = twin_path(feedback, pose_to_brockett(spec.start, spec.goal), t, spec.goal, dt)
+        twin = twin_path(feedback, pose_to_brockett_unchecked(spec.start, spec.goal), t, spec.goal, dt)
     twin_brockett, twin_pose = twin
     h = spec.plan.length[:len(log.u1)] * dt
     errors = interval_prediction_errors(log.interval_x, spec.plan.interval_first, log.u1, log.u2, h, feedback.eps,
@@ -200,6 +204,9 @@ def run_closed_loop(
     model_params: dict | None = None,
     limits: str | None = None,
     controller_options: dict | None = None,
+    fit_limits: bool = False,
+    sensing: str = "ground_truth",
+    pose_noise=(0.0, 0.0),
 ) -> RunRecord:
     """Run the oscillating feedback on a MuJoCo robot and its kinematic twin.
 
@@ -242,9 +249,18 @@ def run_closed_loop(
         eps, not clipped by the controller; the actuators' ctrlrange still applies).
     controller_options: more options of the ParkingController with limits "fit"
         (margin, hold_eps, plan_options, window).
+    fit_limits: eq. S1 with eps and gamma chosen so that the predicted peaks of |v| and |w|
+        stay within the robot's limits (:func:`mjosc.unicycle.limits.choose_gamma_eps`;
+        limits "clip" unless given; eps and gamma must not be given).
+    sensing, pose_noise: the pose the limit-aware controller sees: "ground_truth" (default)
+        or "odometry" (wheel encoders and the gyro, with its drift), plus Gaussian noise of
+        standard deviations (m, rad) (default none); limits "fit" only.
     """
     robot = _robot(robot_or_name, preset, robot_options)
+    if fit_limits:
+        eps, gamma, limits = fit_eq_s1(robot, start, goal, eps=eps, gamma=gamma, limits=limits, branch=branch)
     limits = check_limits(limits, robot)
+    robot = check_sensing(robot, sensing, pose_noise, limits)
     spec = _spec(robot, start=start, goal=goal, eps=eps, duration=duration, mode=mode, gamma=gamma, branch=branch,
                  record_hz=record_hz, control_dt=control_dt, tol_position=tol_position, tol_heading=tol_heading,
                  model_params=model_params, stepping=stepping, limits=limits)
@@ -424,7 +440,7 @@ def _group_twins(groups, specs, logs) -> list:
         longest = max(members, key=lambda i: len(logs[i].record_step))
         dt = specs[longest].timing.dt
         t = logs[longest].record_step * dt
-        x0 = np.array([pose_to_brockett(specs[i].start, specs[i].goal) for i in members])
+        x0 = np.array([pose_to_brockett_unchecked(specs[i].start, specs[i].goal) for i in members])
         goals = np.array([specs[i].goal for i in members])
         states, poses = twin_path(group.feedback, x0, t, goals[:, None, :], dt)
         for row, i in enumerate(members):

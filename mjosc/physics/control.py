@@ -19,7 +19,7 @@ import numpy as np
 
 from mjosc.theory.brockett import brockett_gains
 from mjosc.theory.feedback import control_from_gains
-from mjosc.unicycle.coords import along_across, continue_heading, rotate_to_goal, yaw_from_quaternion
+from mjosc.unicycle.coords import continue_heading, goal_frame_parts, yaw_from_quaternion
 
 __all__ = ["Kernel", "SCALAR_MATH", "ARRAY_MATH", "sense", "pose_parts", "command", "write_ctrl", "brockett_state",
            "sampled_controls", "classical_controls"]
@@ -33,7 +33,7 @@ def _clip_array(value, low, high):
     return np.minimum(np.maximum(value, low), high)
 
 
-#: (sin, cos, atan2, clip) for Python floats and for numpy arrays.
+#: (sin, cos, atan2, clamp) for Python floats and for numpy arrays.
 SCALAR_MATH = (math.sin, math.cos, math.atan2, _clip_scalar)
 ARRAY_MATH = (np.sin, np.cos, np.arctan2, _clip_array)
 
@@ -59,7 +59,7 @@ class Kernel:
     sin: Callable
     cos: Callable
     atan2: Callable
-    clip: Callable
+    clamp: Callable
 
 
 def make_kernel(robot, goal, v_max, w_max, math_functions) -> Kernel:
@@ -68,7 +68,7 @@ def make_kernel(robot, goal, v_max, w_max, math_functions) -> Kernel:
     return Kernel(pos_adr=robot.pos_adr, quat_adr=robot.quat_adr, goal_x=gx, goal_y=gy, goal_heading=gth,
                   cos_goal=math_functions[1](gth), sin_goal=math_functions[0](gth), v_max=v_max, w_max=w_max,
                   ctrl_rows=tuple(tuple(float(c) for c in row) for row in np.asarray(robot.ctrl_matrix)),
-                  sin=math_functions[0], cos=math_functions[1], atan2=math_functions[2], clip=math_functions[3])
+                  sin=math_functions[0], cos=math_functions[1], atan2=math_functions[2], clamp=math_functions[3])
 
 
 def sense(sensors, heading, k: Kernel):
@@ -78,14 +78,13 @@ def sense(sensors, heading, k: Kernel):
     px, py = sensors[p], sensors[p + 1]
     yaw = yaw_from_quaternion(sensors[q], sensors[q + 1], sensors[q + 2], sensors[q + 3], k.atan2)
     heading = continue_heading(heading, yaw - k.goal_heading)
-    along, across = pose_parts(px, py, heading, k)
+    along, across = goal_frame_parts(px, py, heading, k.goal_x, k.goal_y, k.cos_goal, k.sin_goal, k.sin, k.cos)
     return px, py, heading, along, across
 
 
 def pose_parts(px, py, heading, k: Kernel):
     """World position and goal-frame heading -> (along, across) of the Brockett map."""
-    xg, yg = rotate_to_goal(px - k.goal_x, py - k.goal_y, k.cos_goal, k.sin_goal)
-    return along_across(xg, yg, heading, k.sin, k.cos)
+    return goal_frame_parts(px, py, heading, k.goal_x, k.goal_y, k.cos_goal, k.sin_goal, k.sin, k.cos)
 
 
 def brockett_state(heading, along, across):
@@ -96,7 +95,7 @@ def brockett_state(heading, along, across):
 def command(u1, u2, across, k: Kernel):
     """Brockett inputs -> the commanded forward speed v and the applied (clipped) (v, w)."""
     v = u2 + across * u1
-    return v, k.clip(v, -k.v_max, k.v_max), k.clip(u1, -k.w_max, k.w_max)
+    return v, k.clamp(v, -k.v_max, k.v_max), k.clamp(u1, -k.w_max, k.w_max)
 
 
 def write_ctrl(ctrl, v_applied, w_applied, k: Kernel) -> None:

@@ -19,20 +19,25 @@ compare MuJoCo with the time-scaled prediction.
 
 from __future__ import annotations
 
+import copy
 import math
 
 import mujoco
 import numpy as np
 
+from mjosc.checks import choice, finite_vector
 from mjosc.errors import MjoscError
 from mjosc.physics import engine
 from mjosc.physics.metrics import drive_metrics, run_metrics
 from mjosc.physics.record import RunRecord
-from mjosc.unicycle.coords import brockett_to_pose, pose_to_brockett
-from mjosc.unicycle.limits import DiffDriveLimits
+from mjosc.unicycle.coords import brockett_position_gaps, brockett_to_pose_unchecked, pose_to_brockett_unchecked
+from mjosc.physics.robots.sensing import KINDS as SENSING_KINDS
+from mjosc.physics.robots.sensing import PoseSensing
+from mjosc.unicycle.limits import DiffDriveLimits, choose_gamma_eps
 from mjosc.unicycle.parking import ParkingController, predicted_states
 
-__all__ = ["LIMIT_MODES", "robot_limits", "check_limits", "make_controller", "run_limit_aware"]
+__all__ = ["LIMIT_MODES", "robot_limits", "check_limits", "fit_eq_s1", "check_sensing", "make_controller",
+           "run_limit_aware"]
 
 #: How a run treats the robot's limits: "fit" (the limit-aware design), "clip" (eq. S1 at the literal eps,
 #: commands clipped to the limits), "off" (eq. S1 at the literal eps, no clipping by the controller).
@@ -55,11 +60,48 @@ def check_limits(limits, robot) -> str:
     if limits is None:
         return "fit" if has_limits else "off"
     if limits not in LIMIT_MODES:
-        raise MjoscError(f"unknown limits {limits!r}; choose one of {', '.join(LIMIT_MODES)}")
+        raise MjoscError(f"unknown limits {limits!r}; choose one of {', '.join(LIMIT_MODES)}", parameters=("limits",))
     if limits == "fit" and not has_limits:
-        raise MjoscError(f"limits 'fit' needs a robot with limits; the {robot.preset} {robot.name} has none: "
-                         "use the realistic preset, give the robot v_max/w_max, or limits 'off'")
+        raise MjoscError(f"limits 'fit' needs a robot with speed bounds; the {robot.preset} {robot.name} has none: "
+                         "use the realistic preset, give the robot v_max/w_max, or limits 'off'",
+                         parameters=("limits",))
     return limits
+
+
+def fit_eq_s1(robot, start, goal, *, eps, gamma, limits, branch) -> tuple[float, float, str]:
+    """Eq. S1's (eps, gamma, limits) with the predicted peaks of |v| and |w| within the robot's limits
+    (:func:`mjosc.unicycle.limits.choose_gamma_eps`); limits "clip" unless given."""
+    given = [name for name, value in (("eps", eps), ("gamma", gamma)) if value is not None]
+    if given:
+        raise MjoscError(f"fit_limits chooses eps and gamma from the robot's limits; drop {' and '.join(given)} "
+                         "or drop fit_limits", parameters=("fit_limits", "eps", "gamma"))
+    if robot.v_max is None or robot.w_max is None:
+        raise MjoscError(f"fit_limits needs speed limits; the {robot.preset} {robot.name} has none: use preset "
+                         "realistic", parameters=("fit_limits", "preset"))
+    try:
+        choice = choose_gamma_eps(start, goal, v_max=robot.v_max, w_max=robot.w_max, branch=branch or "min")
+    except MjoscError as exc:
+        reason = str(exc).split("; raise eps_max")[0]
+        raise MjoscError(f"fit_limits: {reason}; give a start closer to goal, or eps and gamma yourself "
+                         "(without fit_limits)", parameters=("fit_limits", "start", "goal", "eps", "gamma")) from None
+    return choice.eps, choice.gamma, limits or "clip"
+
+
+def check_sensing(robot, sensing: str, pose_noise, limits: str):
+    """The robot with the pose sensing a limit-aware run sees (a copy when it changes), or the robot itself."""
+    choice(sensing, SENSING_KINDS, "sensing")
+    noise = finite_vector(pose_noise, 2, "pose_noise", what="position m, heading rad")
+    if sensing == "ground_truth" and not noise.any():
+        return robot
+    if limits != "fit":
+        raise MjoscError("sensing and pose_noise apply to the limit-aware loop (limits fit) only",
+                         parameters=("sensing", "pose_noise", "limits"))
+    if noise.min() < 0:
+        raise MjoscError(f"pose_noise must be two non-negative numbers, got {noise.tolist()}",
+                         parameters=("pose_noise",))
+    robot = copy.copy(robot)  # the caller's robot keeps its own sensing
+    robot.sensing = PoseSensing(kind=sensing, noise_position=float(noise[0]), noise_heading=float(noise[1]))
+    return robot
 
 
 def make_controller(robot, goal, *, eps, gamma, options: dict | None = None) -> ParkingController:
@@ -72,16 +114,6 @@ def make_controller(robot, goal, *, eps, gamma, options: dict | None = None) -> 
         if name in options:
             raise MjoscError(f"controller_options must not set {name!r}: it is a run option")
     return ParkingController(goal, robot_limits(robot), eps=eps, gamma=gamma, **options)
-
-
-def _interval_errors(controller) -> np.ndarray:
-    """Position gap (m) between each interval's target and the state measured at the next interval start."""
-    completed = len(controller.interval_states) - 1
-    if completed < 1:
-        return np.zeros(0)
-    targets = brockett_to_pose(np.array(controller.interval_targets[:completed], float))
-    measured = brockett_to_pose(np.array(controller.interval_states[1:], float))
-    return np.hypot(*(targets - measured)[:, :2].T)
 
 
 def run_limit_aware(robot, model, data, spec: engine.RunSpec, controller: ParkingController, kernel, *,
@@ -107,11 +139,17 @@ def _record(robot, spec, controller, log, periods, messages) -> RunRecord:
     t = log.record_step * timing.dt
     pose = log.record_pose
     finite = bool(np.all(np.isfinite(log.final_pose)))
-    x0 = controller.interval_states[0] if controller.interval_states else pose_to_brockett(spec.start, spec.goal)
+    # the kinematic side first: the twin, each interval's target against the state measured at its end
+    x0 = (controller.interval_states[0] if controller.interval_states
+          else pose_to_brockett_unchecked(spec.start, spec.goal))
     intervals = controller.predict(x0, float(t[-1]) + timing.dt, period=timing.period_steps * timing.dt)
     twin_brockett = predicted_states(intervals, t)
-    twin_pose = brockett_to_pose(twin_brockett, spec.goal)
-    errors = _interval_errors(controller) if finite else np.zeros(0)
+    twin_pose = brockett_to_pose_unchecked(twin_brockett, spec.goal)
+    completed = len(controller.interval_states) - 1
+    errors = brockett_position_gaps(np.array(controller.interval_targets[:completed], float).reshape(-1, 3),
+                                    np.array(controller.interval_states[1:], float).reshape(-1, 3)) \
+        if finite and completed >= 1 else np.zeros(0)
+    brockett_states = pose_to_brockett_unchecked(pose, spec.goal) if finite else np.full_like(pose, np.nan)
     _, segment_lengths, _, _ = engine.stepper_cuts(timing)
     drive = drive_metrics(t=t, pose=pose, twin_pose=twin_pose, goal=spec.goal, command_t=periods.period_t,
                           command_v=periods.period_v, command_w=periods.period_w,
@@ -123,7 +161,6 @@ def _record(robot, spec, controller, log, periods, messages) -> RunRecord:
         prediction_errors=errors, lateral=log.lateral, longitudinal=log.longitudinal,
         seg_steps=segment_lengths[:len(log.u1)], saturated=log.saturated, warnings=log.warnings,
         failed=log.failure is not None, tol_position=spec.tol_position, tol_heading=spec.tol_heading, drive=drive)
-    brockett_states = pose_to_brockett(pose, spec.goal) if finite else np.full_like(pose, np.nan)
     eps = controller.eps if controller.eps is not None else (
         controller.interval_lengths[0] if controller.interval_lengths else math.nan)
     return RunRecord(

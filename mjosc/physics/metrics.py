@@ -23,7 +23,6 @@ import math
 import numpy as np
 
 from mjosc.unicycle import tolerance
-from mjosc.unicycle.coords import to_goal_frame
 
 __all__ = ["METRIC_KEYS", "finite_or_none", "run_metrics", "drive_metrics"]
 
@@ -72,11 +71,7 @@ def _segment_metrics(lateral, longitudinal, seg_steps, saturated) -> dict:
 
 
 def _time_to_tolerance(t, pose, goal, tol_position, tol_heading):
-    if not np.all(np.isfinite(pose)):
-        return None
-    position, heading = tolerance.pose_errors(to_goal_frame(pose, goal))
-    return finite_or_none(tolerance.time_to_tolerance(t, tolerance.within_tolerance(position, heading, tol_position,
-                                                                                     tol_heading)))
+    return finite_or_none(tolerance.pose_time_to_tolerance(t, pose, goal, tol_position, tol_heading))
 
 
 def drive_metrics(*, t, pose, twin_pose, goal, command_t, command_v, command_w, period: float, track,

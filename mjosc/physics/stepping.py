@@ -77,13 +77,16 @@ def divergence_reason(numbers) -> str:
     return f"MuJoCo reset the simulation after a bad {bad}"
 
 
+#: Poses further out than this (m, rad) lose MuJoCo's float64 precision at the goal's scale.
+MAX_POSE = 1e6
+
+
 def check_representable(pose, name: str = "start") -> None:
-    """Refuse a pose MuJoCo would reset at once (a coordinate beyond mujoco.mjMAXVAL)."""
-    limit = mujoco.mjMAXVAL
+    """Refuse a pose too far out to simulate at the goal's scale (a coordinate beyond :data:`MAX_POSE`)."""
     largest = max(abs(float(v)) for v in np.asarray(pose, float).reshape(-1))
-    if not math.isfinite(largest) or largest >= limit:
-        raise MjoscError(f"{name} {np.asarray(pose).tolist()} is beyond what MuJoCo can simulate "
-                         f"(|value| < {limit:g}); choose a start within that range")
+    if not math.isfinite(largest) or largest > MAX_POSE:
+        raise MjoscError(f"{name} {np.asarray(pose).tolist()} is too far out: each coordinate (m, rad) must be at most "
+                         f"{MAX_POSE:g} in size; choose one nearer the origin", parameters=(name,))
 
 
 @contextlib.contextmanager

@@ -19,12 +19,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mjosc.checks import bounded_count
 from mjosc.errors import MjoscError
 
 __all__ = ["ControlTiming", "SegmentPlan", "plan_timing", "segment_plan", "MAX_STEPS"]
 
-#: The most physics steps one run may have (a bound on every array sized by the plan).
-MAX_STEPS = 10**9
+#: The most physics steps of one run or one interval: beyond this a run takes hours and its
+#: record does not fit in memory (a bound on every array sized by the plan).
+MAX_STEPS = 50_000_000
 
 
 @dataclass(frozen=True)
@@ -64,17 +66,19 @@ def plan_timing(timestep: float, eps: float, duration: float, control_dt: float,
     """Steps per interval, run, period and record; MjoscError naming the value when they are not whole or too many."""
     interval = eps / timestep
     total = duration / timestep
-    if not (interval < MAX_STEPS and total < MAX_STEPS):
-        raise MjoscError(f"duration = {duration:g} s and eps = {eps:g} s need more than {MAX_STEPS:g} physics steps "
-                         f"of {timestep:g} s; choose a shorter duration or a smaller eps")
+    bounded_count(total, MAX_STEPS, f"the physics steps of duration {duration:g} s at {timestep:g} s per step",
+                  "give a shorter duration", parameters=("duration",))
+    bounded_count(interval, MAX_STEPS, f"the physics steps of one interval eps {eps:g} s", "give a smaller eps",
+                  parameters=("eps",))
     if interval < 0.5:
-        raise MjoscError(f"eps = {eps:g} s is shorter than one physics step of {timestep:g} s; "
-                         f"choose eps as a multiple of {timestep:g}")
+        raise MjoscError(f"eps {eps:g} s is shorter than one physics step of {timestep:g} s; "
+                         f"give eps as a multiple of {timestep:g}", parameters=("eps",))
     if abs(interval - round(interval)) > 1e-6 * max(1.0, interval):
-        raise MjoscError(f"eps = {eps:g} s is not a whole number of physics steps of {timestep:g} s; "
-                         f"choose eps as a multiple of {timestep:g}")
+        raise MjoscError(f"eps {eps:g} s is not a whole number of physics steps of {timestep:g} s; "
+                         f"give eps as a multiple of {timestep:g}", parameters=("eps",))
     if round(total) < 1:
-        raise MjoscError(f"duration = {duration:g} s is shorter than one physics step of {timestep:g} s")
+        raise MjoscError(f"duration {duration:g} s is shorter than one physics step of {timestep:g} s",
+                         parameters=("duration",))
     return ControlTiming(dt=float(timestep), interval_steps=int(round(interval)), total_steps=int(round(total)),
                          period_steps=max(1, int(round(control_dt / timestep))),
                          record_every=max(1, int(round(1.0 / (record_hz * timestep)))))

@@ -18,7 +18,7 @@ from mjosc.theory.feedback import OscillatingFeedback
 from mjosc.theory.lyapunov import scaled
 from mjosc.theory.simulation import simulate
 from mjosc.theory.systems import DriftlessSystem, brockett
-from mjosc.unicycle.coords import brockett_to_pose
+from mjosc.unicycle.coords import brockett_position_gaps, brockett_to_pose_unchecked
 
 __all__ = ["brockett_system", "make_feedback", "twin_path", "held_flow", "interval_prediction_errors"]
 
@@ -54,7 +54,7 @@ def twin_path(feedback: OscillatingFeedback, x0, t: np.ndarray, goal, dt: float)
     trajectory = simulate(feedback.system, feedback, x0, max(t[-1], dt), mode=feedback.mode,
                           points_per_interval=2, **tolerances)
     states = trajectory.at(t)
-    return states, brockett_to_pose(states, goal)
+    return states, brockett_to_pose_unchecked(states, goal)
 
 
 def held_flow(x, u1, u2, h):
@@ -87,5 +87,4 @@ def interval_prediction_errors(interval_x, interval_first, u1, u2, h, eps, dt, c
         measured.append(interval_x[j + 1])
     if not predicted or not np.all(np.isfinite(measured)):
         return np.zeros(0)
-    gap = brockett_to_pose(np.array(predicted)) - brockett_to_pose(np.array(measured, float))
-    return np.hypot(gap[:, 0], gap[:, 1])
+    return brockett_position_gaps(np.array(predicted, float), np.array(measured, float))

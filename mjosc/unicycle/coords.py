@@ -33,17 +33,27 @@ __all__ = [
     "from_goal_frame",
     "pose_to_brockett",
     "brockett_to_pose",
+    "to_goal_frame_unchecked",
+    "from_goal_frame_unchecked",
+    "pose_to_brockett_unchecked",
+    "brockett_to_pose_unchecked",
+    "brockett_position_gaps",
     "unicycle_to_brockett_input",
     "brockett_to_unicycle_input",
+    "GOAL_FRAME",
     "HeadingUnwrapper",
     "yaw_from_quaternion",
     "continue_heading",
     "continue_headings",
     "rotate_to_goal",
     "along_across",
+    "goal_frame_parts",
 ]
 
 _PI = math.pi
+#: The goal frame's origin as a goal pose, for the unchecked functions on goal-frame poses.
+GOAL_FRAME = np.zeros(3)
+GOAL_FRAME.flags.writeable = False
 _TWO_PI = 2.0 * math.pi
 
 
@@ -88,6 +98,13 @@ def along_across(x, y, th, sin=np.sin, cos=np.cos):
     return x * c + y * s, x * s - y * c
 
 
+def goal_frame_parts(px, py, heading, goal_x, goal_y, cos_goal, sin_goal, sin=np.sin, cos=np.cos):
+    """World position and goal-frame heading -> (along, across) of the Brockett map, the goal's
+    cosine and sine given (a loop computes them once)."""
+    xg, yg = rotate_to_goal(px - goal_x, py - goal_y, cos_goal, sin_goal)
+    return along_across(xg, yg, heading, sin, cos)
+
+
 def wrap_angle(angle):
     """Wrap angles into (-pi, pi]."""
     a = np.asarray(angle, dtype=float)
@@ -110,17 +127,15 @@ def brockett_components(x, y, th):
     return th, along, 2.0 * across - th * along
 
 
-def to_goal_frame(pose, goal=(0.0, 0.0, 0.0)) -> np.ndarray:
-    """World pose -> pose in the goal frame (heading difference not wrapped)."""
-    p = poses(pose, "pose")
-    g = poses(goal, "goal")
-    return np.stack(goal_frame_components(p[..., 0], p[..., 1], p[..., 2], g[..., 0], g[..., 1], g[..., 2]), axis=-1)
+def to_goal_frame_unchecked(pose, goal) -> np.ndarray:
+    """:func:`to_goal_frame` of float arrays (..., 3) already checked: for loops whose input was checked once."""
+    return np.stack(goal_frame_components(pose[..., 0], pose[..., 1], pose[..., 2],
+                                          goal[..., 0], goal[..., 1], goal[..., 2]), axis=-1)
 
 
-def from_goal_frame(pose_in_goal_frame, goal=(0.0, 0.0, 0.0)) -> np.ndarray:
-    """Pose in the goal frame -> world pose (inverse of :func:`to_goal_frame`)."""
-    p = poses(pose_in_goal_frame, "pose_in_goal_frame")
-    g = poses(goal, "goal")
+def from_goal_frame_unchecked(pose_in_goal_frame, goal) -> np.ndarray:
+    """:func:`from_goal_frame` of float arrays (..., 3) already checked."""
+    p, g = pose_in_goal_frame, goal
     c, s = np.cos(g[..., 2]), np.sin(g[..., 2])
     return np.stack(
         [g[..., 0] + c * p[..., 0] - s * p[..., 1], g[..., 1] + s * p[..., 0] + c * p[..., 1], p[..., 2] + g[..., 2]],
@@ -128,20 +143,45 @@ def from_goal_frame(pose_in_goal_frame, goal=(0.0, 0.0, 0.0)) -> np.ndarray:
     )
 
 
+def pose_to_brockett_unchecked(pose, goal) -> np.ndarray:
+    """:func:`pose_to_brockett` of float arrays (..., 3) already checked."""
+    q = to_goal_frame_unchecked(pose, goal)
+    return np.stack(brockett_components(q[..., 0], q[..., 1], q[..., 2]), axis=-1)
+
+
+def brockett_to_pose_unchecked(x, goal) -> np.ndarray:
+    """:func:`brockett_to_pose` of float arrays (..., 3) already checked."""
+    th, along = x[..., 0], x[..., 1]
+    across = 0.5 * (x[..., 2] + th * along)
+    c, s = np.cos(th), np.sin(th)
+    return from_goal_frame_unchecked(np.stack([along * c + across * s, along * s - across * c, th], axis=-1), goal)
+
+
+def brockett_position_gaps(predicted, measured) -> np.ndarray:
+    """Distance (m) between the positions of two arrays (K, 3) of Brockett states (checked), e.g. a
+    prediction and a measurement: the same in every goal frame."""
+    gap = brockett_to_pose_unchecked(predicted, GOAL_FRAME) - brockett_to_pose_unchecked(measured, GOAL_FRAME)
+    return np.hypot(gap[:, 0], gap[:, 1])
+
+
+def to_goal_frame(pose, goal=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """World pose -> pose in the goal frame (heading difference not wrapped)."""
+    return to_goal_frame_unchecked(poses(pose, "pose"), poses(goal, "goal"))
+
+
+def from_goal_frame(pose_in_goal_frame, goal=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Pose in the goal frame -> world pose (inverse of :func:`to_goal_frame`)."""
+    return from_goal_frame_unchecked(poses(pose_in_goal_frame, "pose_in_goal_frame"), poses(goal, "goal"))
+
+
 def pose_to_brockett(pose, goal=(0.0, 0.0, 0.0)) -> np.ndarray:
     """World pose (heading continuous) -> Brockett state relative to ``goal``."""
-    q = to_goal_frame(pose, goal)
-    return np.stack(brockett_components(q[..., 0], q[..., 1], q[..., 2]), axis=-1)
+    return pose_to_brockett_unchecked(poses(pose, "pose"), poses(goal, "goal"))
 
 
 def brockett_to_pose(x, goal=(0.0, 0.0, 0.0)) -> np.ndarray:
     """Brockett state -> world pose (exact inverse of :func:`pose_to_brockett`)."""
-    b = poses(x, "Brockett state")
-    th, along = b[..., 0], b[..., 1]
-    across = 0.5 * (b[..., 2] + th * along)
-    c, s = np.cos(th), np.sin(th)
-    q = np.stack([along * c + across * s, along * s - across * c, th], axis=-1)
-    return from_goal_frame(q, goal)
+    return brockett_to_pose_unchecked(poses(x, "Brockett state"), poses(goal, "goal"))
 
 
 def unicycle_to_brockett_input(pose_in_goal_frame, v, w):

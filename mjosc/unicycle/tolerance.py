@@ -28,8 +28,10 @@ import numpy as np
 
 from mjosc.checks import nonnegative_number, positive_number
 from mjosc.errors import MjoscError
+from mjosc.unicycle.coords import to_goal_frame_unchecked
 
 __all__ = [
+    "pose_time_to_tolerance",
     "pose_errors",
     "position_heading_errors",
     "within_tolerance",
@@ -113,3 +115,12 @@ def tolerance_outcome(t, position_error, heading_error, *, tol_position: float, 
     success = not math.isnan(settled) and t[-1] - settled >= hold_time - _HOLD_SLACK
     return ToleranceOutcome(reached=not math.isnan(first), time_reached=first,
                             time_to_tolerance=settled, success=bool(success))
+
+
+def pose_time_to_tolerance(t, pose, goal, tol_position: float, tol_heading: float) -> float:
+    """:func:`time_to_tolerance` of world poses (T, 3) against a goal (3,) (checked arrays); nan if never
+    (or when a pose is not finite)."""
+    if not np.all(np.isfinite(pose)):
+        return math.nan
+    position, heading = pose_errors(to_goal_frame_unchecked(pose, goal))
+    return time_to_tolerance(t, within_tolerance(position, heading, tol_position, tol_heading))

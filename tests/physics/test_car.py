@@ -129,7 +129,7 @@ def test_cli_run_json(capsys):
 @pytest.mark.parametrize("extra, message", [
     (["--mode", "classical"], "--mode classical is not available for the car"),
     (["--fit-limits"], "--fit-limits is not available"),
-    (["--start", "1,2"], "X,Y,TH or X,Y,TH,PHI"),
+    (["--start", "1,2"], "(x, y, theta) or (x, y, theta, phi)"),
 ])
 def test_cli_bad_input_exits_2(extra, message):
     args = ["--robot", "car", "--start", "0.4,0.3,0.3", "--eps", "2", "--duration", "2", *extra]

@@ -128,12 +128,12 @@ def test_bad_batch_inputs_raise_before_any_run():
         run_closed_loops("disk", starts=STARTS, eps=0.5, duration=1.0, model_params={"friction": -1})
     with pytest.raises(MjoscError, match="model parameter"):
         run_closed_loop("disk", start=STARTS[0], eps=0.5, duration=1.0, model_params={"damping": 1})
-    with pytest.raises(MjoscError, match="beyond what MuJoCo"):
+    with pytest.raises(MjoscError, match="too far out"):
         run_closed_loop("disk", start=(1e30, 0.0, 0.0), eps=0.5, duration=1.0)
 
 
 def test_the_env_reports_mujoco_resets_and_refuses_unrepresentable_starts(in_tmp_dir):
-    with pytest.raises(MjoscError, match="beyond what MuJoCo"):
+    with pytest.raises(MjoscError, match="too far out"):
         gymnasium.make("mjosc/RollingDisk-v0").reset(seed=0, options={"start": [1e30, 0.0, 0.0]})
     env = gymnasium.make("mjosc/RollingDisk-v0")
     env.reset(seed=0, options={"start": [0.5, 0.5, 0.0]})

@@ -106,7 +106,7 @@ def test_ideal_presets_keep_eq_s1_at_the_literal_eps():
     off = run_closed_loop("disk", start=(0.5, 0.5, 0.3), eps=0.5, duration=1.0, limits="off")
     assert default.limits == "off" and default.metrics == off.metrics
     assert default.metrics["interval_lengths"] == [0.5, 0.5]
-    with pytest.raises(MjoscError, match="needs a robot with limits"):
+    with pytest.raises(MjoscError, match="needs a robot with speed bounds"):
         run_closed_loop("disk", start=(0.5, 0.5, 0.3), duration=1.0, limits="fit")
     with pytest.raises(MjoscError, match="eps is required"):
         run_closed_loop("disk", start=(0.5, 0.5, 0.3), duration=1.0)
@@ -131,4 +131,4 @@ def test_cli_limit_flags(capsys):
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and needle in err
     assert cli_main(["run", "--robot", "disk", "--start", "1,0,0", "--duration", "1", "--limits", "fit"]) == 2
-    assert "needs a robot with limits" in capsys.readouterr().err
+    assert "needs a robot with speed bounds" in capsys.readouterr().err

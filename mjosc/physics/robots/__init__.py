@@ -6,6 +6,8 @@ preset ("ideal" or "realistic", documented in each robot's module).
 
 from __future__ import annotations
 
+import inspect
+
 from mjosc.errors import MjoscError
 from mjosc.physics.robots.base import PRESETS, CommandQueue, Robot
 from mjosc.physics.robots.car import Car
@@ -26,9 +28,16 @@ def make_robot(name: str, *, preset: str = "ideal", **options) -> Robot:
     for the diff drive and the car).
     """
     if name not in ROBOTS:
-        raise MjoscError(f"unknown robot {name!r}; choose one of {', '.join(ROBOTS)}")
+        raise MjoscError(f"unknown robot {name!r}; choose one of {', '.join(ROBOTS)}", parameters=("robot",))
     if preset not in PRESETS:
-        raise MjoscError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
+        raise MjoscError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}", parameters=("preset",))
+    accepted = inspect.signature(ROBOTS[name]).parameters
+    open_ended = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in accepted.values())
+    for option in options:
+        if option not in accepted and not open_ended:
+            known = ", ".join(p for p in accepted if p != "preset")
+            raise MjoscError(f"{option} is not an option of the {name} robot (its options: {known}); drop it",
+                             parameters=(option,))
     try:
         return ROBOTS[name](preset=preset, **options)
     except TypeError as exc:

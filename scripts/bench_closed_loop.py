@@ -94,7 +94,7 @@ def main() -> None:
             m = robot.model
             steps = int(round(args.duration / robot.timestep))
             d = mujoco.MjData(m)
-            v, w, _ = robot.clip(1.0, 1.0)
+            v, w, _ = robot.clip_command(1.0, 1.0)
 
             def bare(v=0.0, w=0.0):
                 mujoco.mj_resetData(m, d)

@@ -96,7 +96,7 @@ class RobotEnv(NonholonomicEnv):
         self._warning_numbers = self.data.warning.number  # live view
         self._ctrl_matrix_t = self.robot.ctrl_matrix.T
         self._wheel_bound = self.robot._ctrl_bound().tolist() if self.robot.wheel_speed_max is not None else None
-        # Robot.clip's np.linalg.solve(ctrl_matrix, rates) is LAPACK's getrf + getrs: the factors once, getrs
+        # Robot.clip_command's np.linalg.solve(ctrl_matrix, rates) is LAPACK's getrf + getrs: the factors once, getrs
         # per step (bitwise the same solution, a fifth of the cost)
         self._ctrl_lu = scipy.linalg.lu_factor(self.robot.ctrl_matrix)
 
@@ -143,7 +143,7 @@ class RobotEnv(NonholonomicEnv):
         return {**self._physics_info(), "sensed_pose": sensed}
 
     def _command(self, v: float, w: float) -> tuple[float, float, bool]:
-        """Robot.command for finite floats (the base checked the action): Robot.clip's box and rim-speed
+        """Robot.command for finite floats (the base checked the action): Robot.clip_command's box and rim-speed
         clips and Robot.ctrl_for's product, on floats and one (2,) array instead of broadcast arrays."""
         robot = self.robot
         vc = v if robot.v_max is None else min(max(v, -robot.v_max), robot.v_max)

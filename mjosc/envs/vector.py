@@ -196,7 +196,7 @@ class RobotVectorEnv(gym.vector.VectorEnv):
         scale = np.array([self.template.v_max, self.template.w_max])
         clipped = np.clip(actions, -1.0, 1.0)
         commanded, wanted = actions * scale, clipped * scale
-        v, w, robot_saturated = self.robot.clip(wanted[:, 0], wanted[:, 1])
+        v, w, robot_saturated = self.robot.clip_command(wanted[:, 0], wanted[:, 1])
         saturated = np.any(clipped != actions, axis=1) | robot_saturated
         every = not resetting.any()  # the common step: no sub-env resets, no masks to apply
         dt = self.template.dt

@@ -354,7 +354,7 @@ def _run(robot: Car, spec: _CarSpec, progress: bool) -> CarRunRecord:
                    file=sys.stderr, leave=False)
     with mujoco_warnings_to(messages):
         world = np.append(from_goal_frame_unchecked(spec.start[:3], spec.goal), spec.start[3])
-        robot.set_state(data, world, v=float(robot.clip(v0, spec.start[3])[0]))
+        robot.set_state(data, world, v=float(robot.clip_command(v0, spec.start[3])[0]))
         try:
             log = _loop(robot, model, data, spec, bar)
         finally:

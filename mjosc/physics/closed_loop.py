@@ -131,7 +131,7 @@ def _place(robot, model, data, spec: engine.RunSpec) -> None:
     x0 = pose_to_brockett_unchecked(spec.start, spec.goal)
     u0 = control_from_gains(0.0, feedback.gains(x0), feedback.eps, 2)
     across = start_goal[0] * math.sin(start_goal[2]) - start_goal[1] * math.cos(start_goal[2])
-    v0, w0, _ = robot.clip(u0[1] + across * u0[0], u0[0])
+    v0, w0, _ = robot.clip_command(u0[1] + across * u0[0], u0[0])
     mujoco.mj_resetData(model, data)
     robot.set_pose(data, spec.start, v=float(v0), w=float(w0))
 

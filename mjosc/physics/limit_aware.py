@@ -120,6 +120,7 @@ def run_limit_aware(robot, model, data, spec: engine.RunSpec, controller: Parkin
                     messages: list, progress=None) -> RunRecord:
     """Place the robot at rest at the start, run the controller once per control period, record.
 
+    ``controller``: a fresh one (:func:`make_controller`; a used one needs ``controller.reset()`` first);
     ``kernel``: the run's :class:`mjosc.physics.control.Kernel` (sensing the true pose for the record);
     ``messages``: MuJoCo's warning texts, collected by the caller.
     """
@@ -127,7 +128,6 @@ def run_limit_aware(robot, model, data, spec: engine.RunSpec, controller: Parkin
     robot.set_pose(data, spec.start, v=0.0, w=0.0)
     mujoco.mj_forward(model, data)
     robot.reset_sensing(data, 0.0)
-    controller.reset()
     queue = robot.command_queue()
     queue.reset(0.0, 0.0)
     log, periods = engine.run_stepper(robot, model, data, spec, controller, queue, kernel, progress=progress)

@@ -19,7 +19,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjosc.checks import bounded_count
 from mjosc.errors import MjoscError
 
 __all__ = ["ControlTiming", "SegmentPlan", "plan_timing", "segment_plan", "MAX_STEPS"]
@@ -66,10 +65,11 @@ def plan_timing(timestep: float, eps: float, duration: float, control_dt: float,
     """Steps per interval, run, period and record; MjoscError naming the value when they are not whole or too many."""
     interval = eps / timestep
     total = duration / timestep
-    bounded_count(total, MAX_STEPS, f"the physics steps of duration {duration:g} s at {timestep:g} s per step",
-                  "give a shorter duration", parameters=("duration",))
-    bounded_count(interval, MAX_STEPS, f"the physics steps of one interval eps {eps:g} s", "give a smaller eps",
-                  parameters=("eps",))
+    for count, name, value, what in ((total, "duration", duration, "the run"), (interval, "eps", eps, "one interval")):
+        if not count <= MAX_STEPS:  # also nan and inf
+            raise MjoscError(f"{name} {value:g} s is {count:.3g} physics steps of {timestep:g} s for {what}, more than "
+                             f"the limit {MAX_STEPS:,}; give a {'shorter' if name == 'duration' else 'smaller'} {name}",
+                             parameters=(name,))
     if interval < 0.5:
         raise MjoscError(f"eps {eps:g} s is shorter than one physics step of {timestep:g} s; "
                          f"give eps as a multiple of {timestep:g}", parameters=("eps",))

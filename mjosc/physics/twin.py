@@ -16,7 +16,7 @@ import numpy as np
 
 from mjosc.theory.feedback import OscillatingFeedback
 from mjosc.theory.lyapunov import scaled
-from mjosc.theory.simulation import simulate
+from mjosc.theory.simulation import simulate_unchecked
 from mjosc.theory.systems import DriftlessSystem, brockett
 from mjosc.unicycle.coords import brockett_position_gaps, brockett_to_pose_unchecked
 
@@ -51,8 +51,8 @@ def twin_path(feedback: OscillatingFeedback, x0, t: np.ndarray, goal, dt: float)
     feedback.reset()
     # classical: an ODE solve; 1e-8 is far below the millimetres compared here
     tolerances = {} if feedback.mode == "sampled" else {"rtol": 1e-8, "atol": 1e-10}
-    trajectory = simulate(feedback.system, feedback, x0, max(t[-1], dt), mode=feedback.mode,
-                          points_per_interval=2, **tolerances)
+    trajectory = simulate_unchecked(feedback.system, feedback, np.asarray(x0, float), float(max(t[-1], dt)),
+                                    feedback.mode, points_per_interval=2, **tolerances)
     states = trajectory.at(t)
     return states, brockett_to_pose_unchecked(states, goal)
 

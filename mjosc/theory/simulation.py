@@ -195,6 +195,16 @@ def simulate(
     x0 = _initial_states(x0, system.n)
     batched = x0.ndim == 2
     check_grid(t_final, eps, points_per_interval)
+    return simulate_unchecked(system, feedback, x0, t_final, mode, method=method,
+                              points_per_interval=points_per_interval, rtol=rtol, atol=atol, max_step=max_step)
+
+
+def simulate_unchecked(system, feedback: OscillatingFeedback, x0: np.ndarray, t_final: float, mode: str, *,
+                       method: str | None = None, points_per_interval: int = 40, rtol: float = 1e-10,
+                       atol: float = 1e-12, max_step: float | None = None) -> Trajectory:
+    """:func:`simulate` of inputs already checked (x0 a float array (n,) or (B, n), mode the feedback's):
+    for callers that checked them once, such as the kinematic twin of a MuJoCo run."""
+    eps, batched = feedback.eps, x0.ndim == 2
     feedback.reset()  # a run starts with no frozen or followed gains
     if method is None:
         method = "exact" if (mode == "sampled" and feedback.closed_form) else "DOP853"

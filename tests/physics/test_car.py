@@ -39,7 +39,7 @@ def test_electronic_differential_and_limits():
     turn_radius = car.wheelbase / math.tan(0.2)
     assert right / left == pytest.approx((turn_radius + car.track / 2) / (turn_radius - car.track / 2))
     assert steer == 0.2
-    v, phi, saturated = car.clip(10.0, 0.8)
+    v, phi, saturated = car.clip_command(10.0, 0.8)
     assert phi == car.steer_max and saturated
     assert np.max(np.abs(car.ctrl_for(v, phi)[:2])) * car.radius == pytest.approx(car.wheel_speed_max)
     with pytest.raises(MjoscError, match="w_max"):

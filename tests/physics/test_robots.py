@@ -40,7 +40,7 @@ def test_realistic_diffdrive_is_a_turtlebot3_burger():
     assert np.all(m.actuator_forcerange == [[-1.5, 1.5]] * 2) and np.all(m.actuator_forcelimited)
     np.testing.assert_allclose(m.actuator_ctrlrange[:, 1], 0.22 / 0.033)
     # 2.84 rad/s in place is the same rim limit
-    assert robot.clip(0.0, 2.84)[2] and not robot.clip(0.0, 2.7)[2]
+    assert robot.clip_command(0.0, 2.84)[2] and not robot.clip_command(0.0, 2.7)[2]
 
 
 def test_planar_chassis_is_made_from_the_one_mjcf():

@@ -170,7 +170,7 @@ class Robot:
         return np.abs(self.ctrl_matrix) @ np.array([self.v_max, self.w_max])
 
     def _set_actuator_limits(self, model: mujoco.MjModel) -> None:
-        """ctrlrange = the bound of :meth:`_ctrl_bound` (what :meth:`clip` applies too)."""
+        """ctrlrange = the bound of :meth:`_ctrl_bound` (what :meth:`clip_command` applies too)."""
         bound = self._ctrl_bound()
         self._bound = bound
         if bound is None:
@@ -214,7 +214,7 @@ class Robot:
 
     # -- actuation ----------------------------------------------------------
 
-    def clip(self, v, w):
+    def clip_command(self, v, w):
         """Clip (v, w) (arrays or scalars) to the limits; returns (v, w, saturated).
 
         First the (v, w) box, then each wheel's rim-speed limit (as the
@@ -245,7 +245,7 @@ class Robot:
         v, w = float(v), float(w)
         if not (math.isfinite(v) and math.isfinite(w)):
             raise MjoscError(f"commands must be finite, got v={v!r}, w={w!r}")
-        vc, wc, sat = self.clip(v, w)
+        vc, wc, sat = self.clip_command(v, w)
         data.ctrl[:] = self.ctrl_for(vc, wc)
         return float(vc), float(wc), bool(sat)
 

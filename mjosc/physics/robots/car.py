@@ -157,7 +157,7 @@ class Car(Robot):
 
     # -- actuation ----------------------------------------------------------------
 
-    def clip(self, v, phi):
+    def clip_command(self, v, phi):
         """(v, phi) within the limits: phi to +-steer_max, then v so that the faster rear wheel
         stays within its rim-speed limit; returns (v, phi, saturated)."""
         v, phi = np.asarray(v, float), np.asarray(phi, float)

@@ -249,11 +249,15 @@ def test_a_signal_while_mjosc_imports_gives_one_line(tmp_path):
     import time
 
     for sig, code, word in ((signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")):
-        child = subprocess.Popen([sys.executable, "-c", "import mjosc_launcher, sys; sys.exit(mjosc_launcher.main())",
-                                  "simulate", "--help"], cwd=tmp_path, stderr=subprocess.PIPE, text=True,
+        # the child says when Python itself is up (a signal in the interpreter's own start-up is
+        # not ours to handle), then imports the launcher and mjosc
+        code_text = "import os, sys; os.write(1, b'up\\n'); import mjosc_launcher; sys.exit(mjosc_launcher.main())"
+        child = subprocess.Popen([sys.executable, "-c", code_text, "simulate", "--help"], cwd=tmp_path,
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                  env={**__import__("os").environ, "PYTHONPATH": str(__import__("pathlib").Path(
                                      __file__).resolve().parents[2])})
-        time.sleep(0.05)  # inside the imports (they take a few tenths of a second)
+        assert child.stdout.readline() == "up\n"
+        time.sleep(0.02)  # inside the imports (they take a few tenths of a second)
         child.send_signal(sig)
         _, err = child.communicate(timeout=60)
         if child.returncode == 0:  # the imports were faster than the signal: nothing to check

@@ -74,8 +74,10 @@ def _check_model_params(params) -> dict:
 
 def _apply_model_params(field, base: mujoco.MjModel, params: dict) -> None:
     """Write the parameters into the model fields ``field(name)`` returns (a model's or a batch row's)."""
-    if "friction" in params:  # MuJoCo takes a contact's friction as the larger geom's: set them all
+    if "friction" in params:  # MuJoCo takes a contact's friction as the larger geom's, an explicit pair's as its own
         field("geom_friction")[:, 0] = params["friction"]
+        if base.npair:  # the disk's tyre-floor pair: both tangential directions, as the robot's own friction option
+            field("pair_friction")[:, :2] = params["friction"]
     if "mass_scale" in params:
         field("body_mass")[1:] = base.body_mass[1:] * params["mass_scale"]
         field("body_inertia")[1:] = base.body_inertia[1:] * params["mass_scale"]

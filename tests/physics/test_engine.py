@@ -48,6 +48,25 @@ def test_a_batch_of_three_equals_three_single_runs_row_for_row():
     assert batch[1].metrics["lateral_slip_rms"] != batch[0].metrics["lateral_slip_rms"]
 
 
+@pytest.mark.parametrize("batched", [False, True])
+def test_model_friction_reaches_the_disks_tyre_floor_pair(batched):
+    """model_params friction (mjosc sweep --friction) is the robot's own friction option, bit for bit: the
+    disk's contact is an explicit pair, whose friction MuJoCo takes instead of the geoms'."""
+    def run(**options):
+        if batched and "model_params" in options:
+            return run_closed_loops("disk", preset="realistic", starts=[(1.0, 1.0, 0.5)], eps=0.5, duration=1.0,
+                                    limits="clip", **options)[0]
+        return run_closed_loop("disk", preset="realistic", start=(1.0, 1.0, 0.5), eps=0.5, duration=1.0,
+                               limits="clip", **options)
+
+    slips = []
+    for mu in (0.2, 1.0):
+        through_model, through_robot = run(model_params={"friction": mu}), run(robot_options={"friction": mu})
+        np.testing.assert_array_equal(through_model.pose, through_robot.pose)
+        slips.append(through_model.metrics["lateral_slip_rms"])
+    assert slips[0] > 1.2 * slips[1]  # low friction slides more
+
+
 def test_a_robot_mujoco_resets_fails_alone_in_the_batch(in_tmp_dir):
     # a disk 10^4 times lighter under the same servos: MuJoCo finds a bad acceleration and resets it
     params = [None, {"mass_scale": 1e-4}]

@@ -59,4 +59,6 @@ def test_the_shipped_default_policy_loads_from_any_directory(tmp_path, monkeypat
 
     monkeypatch.chdir(tmp_path)
     controller = make_controller("ppo")
-    assert controller.params["policy"] == str(DEFAULT_POLICY)
+    # found in the package from any working directory, and named by its package path in results
+    assert controller.path == DEFAULT_POLICY and DEFAULT_POLICY.is_file()
+    assert controller.params["policy"] == "mjosc/controllers/ppo_unicycle.zip"

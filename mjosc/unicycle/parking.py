@@ -25,6 +25,7 @@ sampling instant, and after the plan it keeps steering to the goal.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass, field
@@ -37,7 +38,7 @@ from mjosc.theory.design import check_branch
 from mjosc.checks import positive_number
 from mjosc.errors import MjoscError
 from mjosc.theory.limits import check_margin
-from mjosc.theory.smooth_controls import IntervalControl, _pad, check_window, steer_batch
+from mjosc.theory.smooth_controls import IntervalControl, _forms, _pad, check_window, steer_batch
 from mjosc.unicycle import tolerance
 from mjosc.unicycle.limits import TURTLEBOT3_BURGER, DiffDriveLimits, unicycle_velocities
 
@@ -167,12 +168,7 @@ class _Evaluator:
         coefficients, valid = self.candidates(starts, targets)
         control = IntervalControl(coefficients, 1.0)
         x = control.path(np.broadcast_to(starts[:, None, :], coefficients.shape[:2] + (3,)), self.tau)
-        u, du = control(self.tau), control.rate(self.tau)
-        stretch = np.zeros(valid.shape)
-        for b in self.bounds:
-            values = b.function(x, u, du) if b.order == 2 else b.function(x, u)
-            peak = np.max(np.abs(values), axis=-1)
-            stretch = np.maximum(stretch, (peak / (self.margin * b.limit)) ** (1.0 / b.order))
+        stretch = _peak_stretch(self.bounds, self.margin, x, control(self.tau), control.rate(self.tau))
         return np.where(valid, np.maximum(stretch, self.eps_min), np.inf), coefficients
 
     def total(self, waypoints):
@@ -356,12 +352,63 @@ def windowed_control(x_start, x_end, window, frequency, k_sign, branch, eps: flo
 def limited_interval(x_start, x_end, *, window: int, frequency: int, k_sign, branch: str,
                      limits: DiffDriveLimits, margin: float, accelerations: bool, eps_min: float,
                      samples: int = 513) -> IntervalControl:
-    """The windowed control from x_start to x_end, time-scaled to the shortest duration within the limits."""
+    """The windowed control from x_start to x_end, time-scaled to the shortest duration within the limits.
+
+    Unchecked (the controller's hot path).  The peaks are those of
+    :class:`_Evaluator` on the same grid, from the basis tables of
+    :func:`_basis_on_grid`: u, du and the path are polynomials in the
+    design's q = (v1, v2, a), so nothing but q and x_start is computed per call.
+    """
     control = windowed_control(x_start, x_end, window, frequency, k_sign, branch)
-    evaluator = _Evaluator(limits, margin, accelerations, (window,), (frequency,),
-                           (control.design["k"] // frequency,), (branch,), samples, eps_min)
-    durations, _ = evaluator.durations(np.asarray(x_start, float)[None], np.asarray(x_end, float)[None])
-    return control.stretched(float(durations[0, 0]))
+    design = control.design
+    q = np.array([design["v"][0], design["v"][1], design["a"]])
+    linear, areas = _basis_on_grid(window, design["k"], int(samples))
+    y = np.asarray(x_start, float)
+    values = (q @ linear.reshape(3, -1)).reshape(-1, 6)
+    u, du, U = values[:, 0:2], values[:, 2:4], values[:, 4:6]
+    area = q @ (areas @ q)
+    x = np.stack([y[0] + U[:, 0], y[1] + U[:, 1], y[2] + y[1] * U[:, 0] - y[0] * U[:, 1] + area], axis=-1)
+    stretch = _peak_stretch(_limit_bounds(limits, accelerations), margin, x, u, du)
+    return control.stretched(float(max(stretch, eps_min)))
+
+
+def _peak_stretch(bounds, margin, x, u, du):
+    """The smallest stretch s >= 0 keeping every bound's peak over the samples (axis -2 of x, u, du) within
+    margin x its limit: an order-r bound scales like s^-r under u(t) -> u(t / s) / s."""
+    stretch = 0.0
+    for b in bounds:
+        values = b.function(x, u, du) if b.order == 2 else b.function(x, u)
+        peak = np.max(np.abs(values), axis=-1)
+        stretch = np.maximum(stretch, (peak / (margin * b.limit)) ** (1.0 / b.order))
+    return stretch
+
+
+@functools.lru_cache(maxsize=32)
+def _limit_bounds(limits: DiffDriveLimits, accelerations: bool) -> tuple:
+    return limits.bounds(accelerations=accelerations)
+
+
+@functools.lru_cache(maxsize=128)
+def _basis_on_grid(window: int, k: int, samples: int):
+    """The windowed basis (W e1, W e2, W (cos k theta, sin k theta)) at eps = 1 on ``samples`` points of [0, 1].
+
+    Returns (linear, areas): the inputs, their rates and their integrals U
+    side by side (3, T, 6), and the area forms (3, T, 3).  For u = q' basis,
+    (u, du, U) = q' linear, and the swept area int_0^tau (u1 U2 - u2 U1) is the
+    quadratic form q' (areas q) (polarization of the exact closed-form path
+    from 0, as :func:`mjosc.theory.smooth_controls._forms` does at tau = 1), so
+    x(tau) = (y1 + U1, y2 + U2, y3 + y2 U1 - y1 U2 + area) from any y.
+    """
+    basis = _forms(window, k)[0]
+    tau = np.linspace(0.0, 1.0, samples)
+    unit = IntervalControl(basis, 1.0)
+    from_zero = IntervalControl(np.concatenate([basis[:, None] + basis[None], basis[:, None] - basis[None]]), 1.0)
+    swept = from_zero.path(np.zeros(3), tau)[..., 2]  # (6, 3, T): area of b_i + b_j, then of b_i - b_j
+    tables = (np.concatenate([unit(tau), unit.rate(tau), unit.path(np.zeros(3), tau)[..., :2]], axis=-1),
+              np.moveaxis(0.25 * (swept[:3] - swept[3:]), 1, -1).copy())
+    for table in tables:
+        table.setflags(write=False)
+    return tables
 
 
 class ParkingController:

@@ -9,6 +9,7 @@ import mjosc
 from mjosc.theory import systems
 from mjosc.errors import MjoscError
 from mjosc.theory.lyapunov import scaled
+from mjosc.unicycle import parking
 from mjosc.unicycle.parking import ParkingController, plan_parking, time_to_tolerance
 from mjosc.unicycle.limits import TURTLEBOT3_BURGER, unicycle_accelerations, unicycle_velocities
 
@@ -50,6 +51,38 @@ def test_one_deadbeat_s1_interval_is_the_generic_time_scaling():
     assert tr.stretch[0] == pytest.approx(plan.intervals[0].duration, rel=1e-12)
     assert np.abs(tr.sample_x[1]).max() < 1e-12
     assert 18.0 < plan.predicted_time < 19.5
+
+
+@pytest.mark.parametrize("window,frequency,k_sign,branch", [(16, 1, -1, "-"), (2, 2, -1, "-"), (2, 1, None, "min"),
+                                                        (4, 1, 1, "+")])
+def test_limited_interval_tables_are_the_exact_path(window, frequency, k_sign, branch):
+    """The controller's per-interval prediction (precomputed basis tables, q-polynomial) is the closed form:
+    the same path, inputs and rates as IntervalControl to 1e-12, the planner's duration, the endpoint exact."""
+    x_start, x_end = np.array([0.5, 1.357, -1.475]), np.array([1.074, 1.3e-5, -1.7e-6])
+    samples = 257
+    limits, options = TURTLEBOT3_BURGER, dict(margin=0.95, accelerations=True, eps_min=1e-6)
+    control = parking.limited_interval(x_start, x_end, window=window, frequency=frequency, k_sign=k_sign,
+                                       branch=branch, limits=limits, samples=samples, **options)
+    np.testing.assert_allclose(control.endpoint(x_start), x_end, atol=1e-12)
+    nominal = control.stretched(1.0 / control.eps)  # back to eps = 1, where the tables live
+    linear, areas = parking._basis_on_grid(window, control.design["k"], samples)
+    q = np.array([*control.design["v"], control.design["a"]])
+    tau = np.linspace(0.0, 1.0, samples)
+    exact_path = nominal.path(x_start, tau)
+    values = (q @ linear.reshape(3, -1)).reshape(-1, 6)
+    np.testing.assert_allclose(values[:, :2], nominal(tau), atol=1e-12)
+    np.testing.assert_allclose(values[:, 2:4], nominal.rate(tau), atol=1e-11)
+    np.testing.assert_allclose(values[:, 4:], exact_path[:, :2] - x_start[:2], atol=1e-12)
+    np.testing.assert_allclose(q @ (areas @ q), exact_path[:, 2] - x_start[2] - x_start[1] * values[:, 4]
+                               + x_start[0] * values[:, 5], atol=1e-12)
+    evaluator = parking._Evaluator(limits, 0.95, True, (window,), (frequency,), (np.sign(control.design["k"]),),
+                                   (branch,), samples, 1e-6)
+    durations, _ = evaluator.durations(x_start[None], x_end[None])
+    assert control.eps == pytest.approx(durations[0, 0], rel=1e-12)
+    # the stretched interval keeps the peaks within margin x limits, one of them at it
+    t = np.linspace(0.0, control.eps, 2001)
+    v, w = unicycle_velocities(control.path(x_start, t), control(t))
+    assert np.max(np.abs(v) + 0.5 * limits.track * np.abs(w)) <= 0.95 * limits.wheel_speed_max * (1 + 1e-3)
 
 
 def _unicycle_step(pose, v, w, dt):

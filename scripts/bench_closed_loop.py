@@ -27,6 +27,8 @@ the twin's prediction after the run.
 from __future__ import annotations
 
 import argparse
+import os
+import statistics
 import time
 
 import mujoco
@@ -53,7 +55,9 @@ def _timed_calls(module, name, spent: list):
 
 def limit_aware(repeat: int) -> None:
     """The limit-aware loop's time split: plan, per-interval prediction, twin, the rest of the loop."""
-    print("limit-aware loop: diffdrive realistic, start (1, 1, 0.5), 40 s simulated (default plan)")
+    print("limit-aware loop: diffdrive realistic, start (1, 1, 0.5), 40 s simulated (default plan); "
+          f"load average {os.getloadavg()[0]:.2f}")
+    shares = []
     for _ in range(repeat):
         plans, intervals = [], []
         plan_original = _timed_calls(parking, "plan_parking", plans)
@@ -67,9 +71,12 @@ def limit_aware(repeat: int) -> None:
         started = len(run.metrics["interval_lengths"])
         in_loop, twin = sum(intervals[:started]), sum(intervals[started:])
         loop = total - plans[0] - twin
+        shares.append(100 * in_loop / loop)
         print(f"  total {total:6.2f} s: plan {plans[0]:6.2f} s; closed loop {loop:5.2f} s, of which per-interval "
-              f"prediction {1e3 * in_loop:6.1f} ms ({started} intervals, {100 * in_loop / loop:4.1f} %); "
+              f"prediction {1e3 * in_loop:6.1f} ms ({started} intervals, {shares[-1]:4.1f} %); "
               f"twin prediction {1e3 * twin:5.1f} ms", flush=True)
+    print(f"  per-interval prediction: median {statistics.median(shares):.1f} % of the closed loop "
+          f"(target <= 5 %), range {min(shares):.1f}-{max(shares):.1f} %; load average {os.getloadavg()[0]:.2f}")
 
 
 def main() -> None:

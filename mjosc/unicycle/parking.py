@@ -401,11 +401,13 @@ def _basis_on_grid(window: int, k: int, samples: int):
     """
     basis = _forms(window, k)[0]
     tau = np.linspace(0.0, 1.0, samples)
-    unit = IntervalControl(basis, 1.0)
-    from_zero = IntervalControl(np.concatenate([basis[:, None] + basis[None], basis[:, None] - basis[None]]), 1.0)
-    swept = from_zero.path(np.zeros(3), tau)[..., 2]  # (6, 3, T): area of b_i + b_j, then of b_i - b_j
-    tables = (np.concatenate([unit(tau), unit.rate(tau), unit.path(np.zeros(3), tau)[..., :2]], axis=-1),
-              np.moveaxis(0.25 * (swept[:3] - swept[3:]), 1, -1).copy())
+    n = np.arange(basis.shape[-1]) - basis.shape[-1] // 2
+    inputs = IntervalControl(np.concatenate([basis, basis * (2j * np.pi * n)]), 1.0)(tau)  # u, then du/dtau
+    combined = IntervalControl(np.concatenate([basis[:, None] + basis[None], basis[:, None] - basis[None]]), 1.0)
+    path = combined.path(np.zeros(3), tau)  # (6, 3, T, 3): from 0 under b_i + b_j, then under b_i - b_j
+    integrals = 0.5 * path[np.arange(3), np.arange(3), :, :2]  # b_i + b_i = 2 b_i
+    tables = (np.concatenate([inputs[:3], inputs[3:], integrals], axis=-1),
+              np.moveaxis(0.25 * (path[:3, ..., 2] - path[3:, ..., 2]), 1, -1).copy())
     for table in tables:
         table.setflags(write=False)
     return tables

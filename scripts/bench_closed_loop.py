@@ -16,10 +16,12 @@ loop runs interleaved so that a shared machine's load hits both alike.
 
 ``--limit-aware`` times the limit-aware loop on the realistic diff drive from
 (1, 1, 0.5) for 40 s (``mjosc run --robot diffdrive --preset realistic --start
-1,1,0.5 --duration 40``): the plan at the first command, the per-interval
-prediction (each interval's time-scaled design from the measured pose,
-``limited_interval``) as a share of the closed loop's time (target <= 5 %), and
-the twin's prediction after the run.
+1,1,0.5 --duration 40``): the plan at the first command and the basis tables
+filled with it (once per process, ``ParkingController._fill_tables``), the
+per-interval prediction (each interval's time-scaled design from the measured
+pose, ``limited_interval``) as a share of the closed loop's time (target <= 5 %;
+the median over the runs is printed with the load average), and the twin's
+prediction after the run.
 
     python scripts/bench_closed_loop.py [--duration 20] [--repeat 5] [--classical] [--limit-aware]
 """
@@ -59,8 +61,9 @@ def limit_aware(repeat: int) -> None:
           f"load average {os.getloadavg()[0]:.2f}")
     shares = []
     for _ in range(repeat):
-        plans, intervals = [], []
+        plans, tables, intervals = [], [], []
         plan_original = _timed_calls(parking, "plan_parking", plans)
+        tables_original = _timed_calls(parking.ParkingController, "_fill_tables", tables)
         interval_original = _timed_calls(parking, "limited_interval", intervals)
         try:
             t0 = time.perf_counter()
@@ -68,13 +71,14 @@ def limit_aware(repeat: int) -> None:
             total = time.perf_counter() - t0
         finally:
             parking.plan_parking, parking.limited_interval = plan_original, interval_original
+            parking.ParkingController._fill_tables = tables_original
         started = len(run.metrics["interval_lengths"])
         in_loop, twin = sum(intervals[:started]), sum(intervals[started:])
-        loop = total - plans[0] - twin
+        loop = total - plans[0] - tables[0] - twin
         shares.append(100 * in_loop / loop)
-        print(f"  total {total:6.2f} s: plan {plans[0]:6.2f} s; closed loop {loop:5.2f} s, of which per-interval "
-              f"prediction {1e3 * in_loop:6.1f} ms ({started} intervals, {shares[-1]:4.1f} %); "
-              f"twin prediction {1e3 * twin:5.1f} ms", flush=True)
+        print(f"  total {total:6.2f} s: plan {plans[0]:6.2f} s, basis tables {1e3 * tables[0]:4.1f} ms; closed loop "
+              f"{loop:5.2f} s, of which per-interval prediction {1e3 * in_loop:6.1f} ms ({started} intervals, "
+              f"{shares[-1]:4.1f} %); twin prediction {1e3 * twin:5.1f} ms", flush=True)
     print(f"  per-interval prediction: median {statistics.median(shares):.1f} % of the closed loop "
           f"(target <= 5 %), range {min(shares):.1f}-{max(shares):.1f} %; load average {os.getloadavg()[0]:.2f}")
 

@@ -48,6 +48,8 @@ __all__ = ["plan_parking", "ParkingPlan", "PlanInterval", "ParkingController", "
 WAYPOINT_MODES = ("scalar", "weights", "free")
 #: Samples of an interval's (v, w) table in :class:`ParkingController` (linear interpolation between them).
 COMMAND_SAMPLES = 1025
+#: Samples on which :class:`ParkingController` finds each interval's peaks (:func:`limited_interval`).
+INTERVAL_SAMPLES = 257
 
 
 def time_to_tolerance(t, pose_error_position, pose_error_heading, tol_position=0.01, tol_heading=0.02) -> float:
@@ -396,18 +398,23 @@ def _basis_on_grid(window: int, k: int, samples: int):
     side by side (3, T, 6), and the area forms (3, T, 3).  For u = q' basis,
     (u, du, U) = q' linear, and the swept area int_0^tau (u1 U2 - u2 U1) is the
     quadratic form q' (areas q) (polarization of the exact closed-form path
-    from 0, as :func:`mjosc.theory.smooth_controls._forms` does at tau = 1), so
+    from 0 under the six b_i + b_j, as :func:`mjosc.theory.smooth_controls._forms`
+    does at tau = 1), so
     x(tau) = (y1 + U1, y2 + U2, y3 + y2 U1 - y1 U2 + area) from any y.
     """
     basis = _forms(window, k)[0]
     tau = np.linspace(0.0, 1.0, samples)
     n = np.arange(basis.shape[-1]) - basis.shape[-1] // 2
     inputs = IntervalControl(np.concatenate([basis, basis * (2j * np.pi * n)]), 1.0)(tau)  # u, then du/dtau
-    combined = IntervalControl(np.concatenate([basis[:, None] + basis[None], basis[:, None] - basis[None]]), 1.0)
-    path = combined.path(np.zeros(3), tau)  # (6, 3, T, 3): from 0 under b_i + b_j, then under b_i - b_j
-    integrals = 0.5 * path[np.arange(3), np.arange(3), :, :2]  # b_i + b_i = 2 b_i
-    tables = (np.concatenate([inputs[:3], inputs[3:], integrals], axis=-1),
-              np.moveaxis(0.25 * (path[:3, ..., 2] - path[3:, ..., 2]), 1, -1).copy())
+    rows, columns = np.triu_indices(3)
+    path = IntervalControl(basis[rows] + basis[columns], 1.0).path(np.zeros(3), tau)  # from 0 under b_i + b_j
+    pairs = np.zeros((3, 3, samples))  # the area under b_i + b_j: A_ii + A_jj + 2 A_ij, i.e. 4 A_ii on the diagonal
+    pairs[rows, columns] = pairs[columns, rows] = path[..., 2]
+    diagonal = 0.25 * np.diagonal(pairs).T  # (3, T)
+    areas = 0.5 * (pairs - diagonal[:, None] - diagonal[None])
+    areas[np.arange(3), np.arange(3)] = diagonal
+    integrals = 0.5 * path[rows == columns, :, :2]  # b_i + b_i = 2 b_i
+    tables = (np.concatenate([inputs[:3], inputs[3:], integrals], axis=-1), np.moveaxis(areas, 1, -1).copy())
     for table in tables:
         table.setflags(write=False)
     return tables
@@ -512,6 +519,8 @@ class ParkingController:
         if self.plan is None and self.eps is None:
             self.plan = plan_parking(pose, self.goal, self.limits, margin=self.margin, **self.plan_options)
         if t >= self._end - 1e-9:
+            if self._index < 0:
+                self._fill_tables()
             self._index += 1
             target, self._control = self._interval(self._index, x)
             self._start, self._end = t, t + self._control.eps
@@ -523,6 +532,17 @@ class ParkingController:
         tau, v, w = self._table
         offset = t - self._start
         return float(np.interp(offset, tau, v)), float(np.interp(offset, tau, w))
+
+    def _fill_tables(self) -> None:
+        """Tabulate the bases of this design's intervals (:func:`_basis_on_grid`, both signs of k) before the
+        first one, with the plan: each interval's prediction is then only the q-polynomial, a bounded cost
+        per control period as a real loop needs (a choice not filled here is filled when first used)."""
+        hold_window = self.window if self.plan is None else self.plan.intervals[-1].window
+        choices = {(hold_window, 1)}
+        if self.plan is not None:
+            choices |= {(i.window, abs(i.k)) for i in self.plan.intervals}
+        for (window, frequency), sign in itertools.product(choices, (1, -1)):
+            _basis_on_grid(window, sign * frequency, INTERVAL_SAMPLES)
 
     def _interval(self, index: int, x: np.ndarray):
         """(target, time-scaled control) of interval ``index`` from the Brockett state x."""
@@ -541,7 +561,7 @@ class ParkingController:
         accelerations = self.limits.has_accelerations if plan is None else plan.options["accelerations"]
         control = limited_interval(x, target, window=window, frequency=frequency, k_sign=k_sign, branch=branch,
                                    limits=self.limits, margin=self.margin, accelerations=accelerations,
-                                   eps_min=eps_min, samples=257)
+                                   eps_min=eps_min, samples=INTERVAL_SAMPLES)
         return target, control
 
     def predict(self, x0, t_final: float, *, period: float = 0.0) -> list:

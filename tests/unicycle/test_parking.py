@@ -85,6 +85,20 @@ def test_limited_interval_tables_are_the_exact_path(window, frequency, k_sign, b
     assert np.max(np.abs(v) + 0.5 * limits.track * np.abs(w)) <= 0.95 * limits.wheel_speed_max * (1 + 1e-3)
 
 
+def test_controller_tabulates_its_bases_before_the_first_interval():
+    """After the first command no interval fills a basis table: the per-interval cost stays the q-polynomial."""
+    parking._basis_on_grid.cache_clear()
+    controller = ParkingController(eps=0.5, window=4)
+    pose = np.array([0.02, -0.01, 0.03])  # near the goal: short intervals
+    controller.command(0.0, pose)
+    filled = parking._basis_on_grid.cache_info()
+    assert filled.misses == 2  # window 4, k = +1 and -1
+    for i in range(1, 200):  # intervals from a pose that wanders
+        controller.command(0.05 * i, pose * np.cos(i))
+    assert len(controller.interval_starts) >= 5
+    assert parking._basis_on_grid.cache_info().misses == filled.misses
+
+
 def _unicycle_step(pose, v, w, dt):
     x, y, th = pose
     if abs(w) > 1e-12:

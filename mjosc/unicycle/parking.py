@@ -399,8 +399,8 @@ def _basis_on_grid(window: int, k: int, samples: int):
     (u, du, U) = q' linear, and the swept area int_0^tau (u1 U2 - u2 U1) is the
     quadratic form q' (areas q) (polarization of the exact closed-form path
     from 0 under the six b_i + b_j, as :func:`mjosc.theory.smooth_controls._forms`
-    does at tau = 1), so
-    x(tau) = (y1 + U1, y2 + U2, y3 + y2 U1 - y1 U2 + area) from any y.
+    does at tau = 1), so x(tau) = (y1 + U1, y2 + U2, y3 + y2 U1 - y1 U2 + area)
+    from any y.
     """
     basis = _forms(window, k)[0]
     tau = np.linspace(0.0, 1.0, samples)

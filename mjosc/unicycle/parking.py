@@ -25,6 +25,7 @@ sampling instant, and after the plan it keeps steering to the goal.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass, field
@@ -37,7 +38,7 @@ from mjosc.theory.design import check_branch
 from mjosc.checks import positive_number
 from mjosc.errors import MjoscError
 from mjosc.theory.limits import check_margin
-from mjosc.theory.smooth_controls import IntervalControl, _pad, check_window, steer_batch
+from mjosc.theory.smooth_controls import IntervalControl, _forms, _pad, check_window, steer_batch
 from mjosc.unicycle import tolerance
 from mjosc.unicycle.limits import TURTLEBOT3_BURGER, DiffDriveLimits, unicycle_velocities
 
@@ -47,6 +48,8 @@ __all__ = ["plan_parking", "ParkingPlan", "PlanInterval", "ParkingController", "
 WAYPOINT_MODES = ("scalar", "weights", "free")
 #: Samples of an interval's (v, w) table in :class:`ParkingController` (linear interpolation between them).
 COMMAND_SAMPLES = 1025
+#: Samples on which :class:`ParkingController` finds each interval's peaks (:func:`limited_interval`).
+INTERVAL_SAMPLES = 257
 
 
 def time_to_tolerance(t, pose_error_position, pose_error_heading, tol_position=0.01, tol_heading=0.02) -> float:
@@ -167,12 +170,7 @@ class _Evaluator:
         coefficients, valid = self.candidates(starts, targets)
         control = IntervalControl(coefficients, 1.0)
         x = control.path(np.broadcast_to(starts[:, None, :], coefficients.shape[:2] + (3,)), self.tau)
-        u, du = control(self.tau), control.rate(self.tau)
-        stretch = np.zeros(valid.shape)
-        for b in self.bounds:
-            values = b.function(x, u, du) if b.order == 2 else b.function(x, u)
-            peak = np.max(np.abs(values), axis=-1)
-            stretch = np.maximum(stretch, (peak / (self.margin * b.limit)) ** (1.0 / b.order))
+        stretch = _peak_stretch(self.bounds, self.margin, x, control(self.tau), control.rate(self.tau))
         return np.where(valid, np.maximum(stretch, self.eps_min), np.inf), coefficients
 
     def total(self, waypoints):
@@ -356,12 +354,70 @@ def windowed_control(x_start, x_end, window, frequency, k_sign, branch, eps: flo
 def limited_interval(x_start, x_end, *, window: int, frequency: int, k_sign, branch: str,
                      limits: DiffDriveLimits, margin: float, accelerations: bool, eps_min: float,
                      samples: int = 513) -> IntervalControl:
-    """The windowed control from x_start to x_end, time-scaled to the shortest duration within the limits."""
+    """The windowed control from x_start to x_end, time-scaled to the shortest duration within the limits.
+
+    Unchecked (the controller's hot path).  The peaks are those of
+    :class:`_Evaluator` on the same grid, from the basis tables of
+    :func:`_basis_on_grid`: u, du and the path are polynomials in the
+    design's q = (v1, v2, a), so nothing but q and x_start is computed per call.
+    """
     control = windowed_control(x_start, x_end, window, frequency, k_sign, branch)
-    evaluator = _Evaluator(limits, margin, accelerations, (window,), (frequency,),
-                           (control.design["k"] // frequency,), (branch,), samples, eps_min)
-    durations, _ = evaluator.durations(np.asarray(x_start, float)[None], np.asarray(x_end, float)[None])
-    return control.stretched(float(durations[0, 0]))
+    design = control.design
+    q = np.array([design["v"][0], design["v"][1], design["a"]])
+    linear, areas = _basis_on_grid(window, design["k"], int(samples))
+    y = np.asarray(x_start, float)
+    values = (q @ linear.reshape(3, -1)).reshape(-1, 6)
+    u, du, U = values[:, 0:2], values[:, 2:4], values[:, 4:6]
+    area = q @ (areas @ q)
+    x = np.stack([y[0] + U[:, 0], y[1] + U[:, 1], y[2] + y[1] * U[:, 0] - y[0] * U[:, 1] + area], axis=-1)
+    stretch = _peak_stretch(_limit_bounds(limits, accelerations), margin, x, u, du)
+    return control.stretched(float(max(stretch, eps_min)))
+
+
+def _peak_stretch(bounds, margin, x, u, du):
+    """The smallest stretch s >= 0 keeping every bound's peak over the samples (axis -2 of x, u, du) within
+    margin x its limit: an order-r bound scales like s^-r under u(t) -> u(t / s) / s."""
+    stretch = 0.0
+    for b in bounds:
+        values = b.function(x, u, du) if b.order == 2 else b.function(x, u)
+        peak = np.max(np.abs(values), axis=-1)
+        stretch = np.maximum(stretch, (peak / (margin * b.limit)) ** (1.0 / b.order))
+    return stretch
+
+
+@functools.lru_cache(maxsize=32)
+def _limit_bounds(limits: DiffDriveLimits, accelerations: bool) -> tuple:
+    return limits.bounds(accelerations=accelerations)
+
+
+@functools.lru_cache(maxsize=128)
+def _basis_on_grid(window: int, k: int, samples: int):
+    """The windowed basis (W e1, W e2, W (cos k theta, sin k theta)) at eps = 1 on ``samples`` points of [0, 1].
+
+    Returns (linear, areas): the inputs, their rates and their integrals U
+    side by side (3, T, 6), and the area forms (3, T, 3).  For u = q' basis,
+    (u, du, U) = q' linear, and the swept area int_0^tau (u1 U2 - u2 U1) is the
+    quadratic form q' (areas q) (polarization of the exact closed-form path
+    from 0 under the six b_i + b_j, as :func:`mjosc.theory.smooth_controls._forms`
+    does at tau = 1), so x(tau) = (y1 + U1, y2 + U2, y3 + y2 U1 - y1 U2 + area)
+    from any y.
+    """
+    basis = _forms(window, k)[0]
+    tau = np.linspace(0.0, 1.0, samples)
+    n = np.arange(basis.shape[-1]) - basis.shape[-1] // 2
+    inputs = IntervalControl(np.concatenate([basis, basis * (2j * np.pi * n)]), 1.0)(tau)  # u, then du/dtau
+    rows, columns = np.triu_indices(3)
+    path = IntervalControl(basis[rows] + basis[columns], 1.0).path(np.zeros(3), tau)  # from 0 under b_i + b_j
+    pairs = np.zeros((3, 3, samples))  # the area under b_i + b_j: A_ii + A_jj + 2 A_ij, i.e. 4 A_ii on the diagonal
+    pairs[rows, columns] = pairs[columns, rows] = path[..., 2]
+    diagonal = 0.25 * np.diagonal(pairs).T  # (3, T)
+    areas = 0.5 * (pairs - diagonal[:, None] - diagonal[None])
+    areas[np.arange(3), np.arange(3)] = diagonal
+    integrals = 0.5 * path[rows == columns, :, :2]  # b_i + b_i = 2 b_i
+    tables = (np.concatenate([inputs[:3], inputs[3:], integrals], axis=-1), np.moveaxis(areas, 1, -1).copy())
+    for table in tables:
+        table.setflags(write=False)
+    return tables
 
 
 class ParkingController:
@@ -463,6 +519,8 @@ class ParkingController:
         if self.plan is None and self.eps is None:
             self.plan = plan_parking(pose, self.goal, self.limits, margin=self.margin, **self.plan_options)
         if t >= self._end - 1e-9:
+            if self._index < 0:
+                self._fill_tables()
             self._index += 1
             target, self._control = self._interval(self._index, x)
             self._start, self._end = t, t + self._control.eps
@@ -474,6 +532,17 @@ class ParkingController:
         tau, v, w = self._table
         offset = t - self._start
         return float(np.interp(offset, tau, v)), float(np.interp(offset, tau, w))
+
+    def _fill_tables(self) -> None:
+        """Tabulate the bases of this design's intervals (:func:`_basis_on_grid`, both signs of k) before the
+        first one, with the plan: each interval's prediction is then only the q-polynomial, a bounded cost
+        per control period as a real loop needs (a choice not filled here is filled when first used)."""
+        hold_window = self.window if self.plan is None else self.plan.intervals[-1].window
+        choices = {(hold_window, 1)}
+        if self.plan is not None:
+            choices |= {(i.window, abs(i.k)) for i in self.plan.intervals}
+        for (window, frequency), sign in itertools.product(choices, (1, -1)):
+            _basis_on_grid(window, sign * frequency, INTERVAL_SAMPLES)
 
     def _interval(self, index: int, x: np.ndarray):
         """(target, time-scaled control) of interval ``index`` from the Brockett state x."""
@@ -492,7 +561,7 @@ class ParkingController:
         accelerations = self.limits.has_accelerations if plan is None else plan.options["accelerations"]
         control = limited_interval(x, target, window=window, frequency=frequency, k_sign=k_sign, branch=branch,
                                    limits=self.limits, margin=self.margin, accelerations=accelerations,
-                                   eps_min=eps_min, samples=257)
+                                   eps_min=eps_min, samples=INTERVAL_SAMPLES)
         return target, control
 
     def predict(self, x0, t_final: float, *, period: float = 0.0) -> list:

@@ -34,13 +34,13 @@
       <default class="collision">
         <!-- priority: the wheel's contact parameters win over the floor's. -->
         <geom type="sphere" size="0.1" group="3" density="0" condim="3" priority="1"
-          friction="20 0.005 0.0001" solref="-1e6 -3000" solimp="0.9 0.95 0.001"/>
+          friction="100 0.005 0.0001" solref="-1e6 -3000" solimp="0.9 0.95 0.001"/>
       </default>
       <default class="drive">
-        <velocity kv="30"/>
+        <velocity kv="20"/>
       </default>
       <default class="steering">
-        <velocity kv="20"/>
+        <velocity kv="150"/>
       </default>
     </default>
   </default>

@@ -9,7 +9,7 @@
     preset's (the wheel_contact geom's); mjosc/physics/robots/disk.py edits them per preset. -->
   <contact>
     <pair name="tyre_floor" geom1="wheel_contact" geom2="floor" condim="3"
-      friction="20 20 0.005 0.0001 0.0001" solref="-1e6 -3000" solimp="0.9 0.95 0.001 0.5 2"/>
+      friction="100 100 0.005 0.0001 0.0001" solref="-1e6 -3000" solimp="0.9 0.95 0.001 0.5 2"/>
   </contact>
 
   <worldbody>

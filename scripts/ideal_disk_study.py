@@ -53,6 +53,8 @@ VARIANTS = {
     "1 ms, friction 100, kv 30 / 150": (dict(BEFORE, control_dt=1e-3, friction=100.0, kv_steer=150.0), {}),
     "1 ms, friction 100, kv 20 / 150 (preset)": (dict(BEFORE, control_dt=1e-3, friction=100.0, kv_drive=20.0,
                                                        kv_steer=150.0), {}),
+    "1 ms, friction 300, kv 60 / 40": (dict(BEFORE, control_dt=1e-3, friction=300.0, kv_drive=60.0,
+                                             kv_steer=40.0), {}),
     "preset + friction 20": (dict(IDEAL, friction=20.0), {}),
     "preset + kv_drive 25": (dict(IDEAL, kv_drive=25.0), {}),
     "preset + timestep 0.25 ms": (dict(IDEAL, timestep=2.5e-4), {}),

@@ -10,13 +10,13 @@ The tyre-floor contact is the explicit ``<contact><pair name="tyre_floor">`` of
 ``scene.xml`` (its parameters replace the geoms'): a pair alone can give the
 friction rows their own reference (``solreffriction``) apart from the normal row.
 
-==========  ========  ========  ==================  ===================  ==========  ==============
-preset      timestep  friction  normal solref       friction rows        kv drive,   limits v, w
-                                                                         steer
-==========  ========  ========  ==================  ===================  ==========  ==============
-ideal       0.5 ms    20        direct -1e6 -3000   as the normal row    30, 20      none
-realistic   1 ms      1         0.02 1 (MuJoCo's)   deadbeat -1 -1055.6  30, 20      2 m/s, 8 rad/s
-==========  ========  ========  ==================  ===================  ==========  ==============
+==========  ========  ========  ==================  ===================  ==========  ==============  ========
+preset      timestep  friction  normal solref       friction rows        kv drive,   limits v, w     commands
+                                                                         steer                       every
+==========  ========  ========  ==================  ===================  ==========  ==============  ========
+ideal       0.5 ms    100       direct -1e6 -3000   as the normal row    20, 150     none            1 ms
+realistic   1 ms      1         0.02 1 (MuJoCo's)   deadbeat -1 -1055.6  30, 20      2 m/s, 8 rad/s  10 ms
+==========  ========  ========  ==================  ===================  ==========  ==============  ========
 
 Both: condim 3 on a sphere of the wheel's radius (one contact point), elliptic
 cones, implicitfast, solimp 0.9 0.95 0.001 (MuJoCo's default), 1 kg wheel.
@@ -26,7 +26,8 @@ Every parameter and its reason:
 * ``timestep``: ideal 0.5 ms (stiff contact and servos); realistic 1 ms, because
   a turning disk creeps sideways by at least ``v w h`` per unit damping rate
   (below), 4 mm/s at h = 1 ms in the v = 1 m/s, w = 4 rad/s turn, 8 mm/s at 2 ms.
-* ``friction``: ideal 20 (never the limit); realistic 1, rubber on a floor.
+* ``friction``: ideal 100 (20 ran out from (0, 2, 0) at eps 0.5, where eq. S1 asks
+  for more than 196 m/s^2 and the servos' jumps at the t_j skid); realistic 1, rubber on a floor.
 * ``solref`` (normal row): ideal direct -1e6 -3000 (stiff); realistic MuJoCo's
   default 0.02 1, the softness of a tyre.  Stiffening it (0.005 1 for all rows)
   cut the creep but made the fitted closed loop fail (prediction error 31 cm).
@@ -45,10 +46,16 @@ Every parameter and its reason:
 * ``condim`` 3: torsional (4) or rolling (6) friction on the one-point contact
   made it worse (21 mm/s): steering scrubs the torsional friction to its limit,
   and the elliptic cone then has no grip left sideways.
-* ``kv_drive``, ``kv_steer`` 30, 20: with 100 / 50 the servos yank the wheel at
-  the interval ends, where v and w jump, and the ideal per-interval prediction
-  error reached 8.5 cm.
-* limits 2 m/s, 8 rad/s; commands every 10 ms.
+* ``kv_drive``, ``kv_steer``: ideal 20, 150; realistic 30, 20.  A stiff steering
+  servo (implicitfast integrates its damping) follows w; a stiffer drive servo
+  yanks the wheel where v jumps (kv 100 / 60: 33 cm per interval), kv_drive 25
+  or 30 doubles the worst ideal prediction error (1.2, 1.5 cm), 15 costs
+  tracking (0.9 cm).
+* commands (``control_dt``): ideal 1 ms.  The loop holds (v, w) over a period
+  with v = u2 + across u1 taken at the period's start, while the prediction
+  holds the Brockett inputs: the exact unicycle under those commands misses the
+  prediction by up to 1.68 cm at 2 ms (from (0.5, -1.8, -3) at eps 1), 0.84 cm
+  at 1 ms, whatever the physics.  Realistic 10 ms, limits 2 m/s, 8 rad/s.
 
 Measured (mujoco 4.0.1; ``python scripts/slip_study.py --robot disk``, lateral
 slip in mm/s; ``mjosc run --robot disk --preset realistic --start 1,1,0.5
@@ -62,11 +69,12 @@ before (2 ms, default rows)     41.5        15.2        2.73            4.37 cm
 preset (1 ms, deadbeat rows)    3.9         1.4         0.26            3.36 cm
 ==============================  ==========  ==========  ==============  ==========
 
-The ideal preset between starts up to 2 m from the goal: the interval prediction
-error exceeds 1 cm on some runs (9.5 cm from (0, 2, 0) at eps 0.5, where friction
-20 runs out; 2.6 cm from (0.5, -1.8, -3) at eps 1, without slip); friction 50 or
-other servo gains did not fix every run and worsened published numbers
-(docs/robots.md), so it is unchanged.
+The ideal preset between starts up to 2 m from the goal (``python
+scripts/ideal_disk_study.py``, 8 starts x eps 0.5 and 1): the interval prediction
+error stays <= 0.80 cm on all 16 runs (9.49 cm before, with friction 20, kv 30 / 20
+and 2 ms commands), MuJoCo within about 1 mm of the command floor above; the
+standard run's max deviation from the twin fell at eps 0.25, 0.5 and 1 (1.95, 0.246,
+2.45 -> 0.374, 0.214, 2.22 cm).  docs/robots.md has the table.
 
 Slip still appears where friction runs out: at friction 0.3 (2.9 m/s^2) the
 limit turn (4 m/s^2) slides sideways at 0.48 m/s, and a command jump skids.

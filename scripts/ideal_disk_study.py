@@ -94,8 +94,12 @@ def _arc(x, y, theta, v, w, h):
             y - v / w * (math.cos(theta + w * h) - math.cos(theta)), theta + w * h)
 
 
-def command_floor(start, eps: float, period: float, intervals: int = 6) -> float:
-    """Largest gap (m) between the held-u prediction and the exact unicycle under the loop's held (v, w)."""
+def command_floor(start, eps: float, period: float, intervals: int = 6, midpoint: bool = False) -> float:
+    """Largest gap (m) between the held-u prediction and the exact unicycle under the loop's held (v, w).
+
+    ``across`` is the measured one at the period's start (the loop today) or, with ``midpoint``,
+    the held-u prediction's at the period's midpoint (a loop that looks half a period ahead).
+    """
     feedback = make_feedback(eps, 1.0, "sampled", None)
     x, y, theta = start
     n = round(eps / period)
@@ -103,10 +107,15 @@ def command_floor(start, eps: float, period: float, intervals: int = 6) -> float
     for _ in range(intervals):
         state = pose_to_brockett(np.array([x, y, theta]), np.zeros(3))
         u1, u2 = sampled_controls(feedback, np.asarray(state), (np.arange(n) + 0.5) * period)
-        for k in range(n):
-            across = x * math.sin(theta) - y * math.cos(theta)
-            x, y, theta = _arc(x, y, theta, u2[k] + across * u1[k], u1[k], period)
         x1, x2, x3 = held_flow(state, u1, u2, np.full(n, period))
+        for k in range(n):
+            if midpoint:
+                half = 0.5 * period
+                m1, m2 = x1[k] + half * u1[k], x2[k] + half * u2[k]
+                across = 0.5 * (x3[k] + half * (u1[k] * x2[k] - u2[k] * x1[k]) + m1 * m2)
+            else:
+                across = x * math.sin(theta) - y * math.cos(theta)
+            x, y, theta = _arc(x, y, theta, u2[k] + across * u1[k], u1[k], period)
         predicted = brockett_to_pose(np.array([[x1[-1], x2[-1], x3[-1]]]))[0]
         worst = max(worst, math.hypot(predicted[0] - x, predicted[1] - y))
     return worst
@@ -147,10 +156,10 @@ def table(results: dict, floors: dict) -> str:
         worst = max(max(row) for row in r["errors"])
         lines.append(f"| {name} | **{worst:.2f}** | " + " | ".join(cells) + f" | {dev} | {r['slip']:.3g} | "
                      f"{r['seconds']:.1f} |")
-    for period, rows in floors.items():
-        cells = [f"{100 * v:.2f}" for row in rows for v in row]
+    for label, rows in floors.items():
+        cells = [f"{100 * v:.2g}" for row in rows for v in row]
         worst = 100 * max(max(row) for row in rows)
-        lines.append(f"| command floor, {1000 * period:g} ms period (no MuJoCo) | **{worst:.2f}** | "
+        lines.append(f"| command floor, {label} (no MuJoCo) | **{worst:.2g}** | "
                      + " | ".join(cells) + " | | | |")
     return "\n".join(lines)
 
@@ -166,7 +175,10 @@ def main() -> int:
         r = results[name]
         print(f"{name}: max {max(max(row) for row in r['errors']):.2f} cm, deviation {r['deviation']}, "
               f"{r['seconds']:.1f} s", file=sys.stderr, flush=True)
-    floors = {period: [[command_floor(s, eps, period) for s in STARTS] for eps in EPS] for period in (2e-3, 1e-3, 5e-4)}
+    floors = {f"{1000 * period:g} ms period": [[command_floor(s, eps, period) for s in STARTS] for eps in EPS]
+              for period in (2e-3, 1e-3, 5e-4)}
+    floors["2 ms period, across at its midpoint"] = [[command_floor(s, eps, 2e-3, midpoint=True) for s in STARTS]
+                                                     for eps in EPS]
     load = " ".join(f"{v:.2f}" for v in os.getloadavg())
     text = (f"interval_prediction_error_max (cm) of the ideal disk, goal the origin, gamma 1, {args.duration:g} s "
             f"(mujoco 4.0.1; load average {load}):\n\n" + table(results, floors) + "\n\nWall time: " + timing()

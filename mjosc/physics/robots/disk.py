@@ -26,8 +26,9 @@ Every parameter and its reason:
 * ``timestep``: ideal 0.5 ms (stiff contact and servos); realistic 1 ms, because
   a turning disk creeps sideways by at least ``v w h`` per unit damping rate
   (below), 4 mm/s at h = 1 ms in the v = 1 m/s, w = 4 rad/s turn, 8 mm/s at 2 ms.
-* ``friction``: ideal 100 (20 ran out from (0, 2, 0) at eps 0.5, where eq. S1 asks
-  for more than 196 m/s^2 and the servos' jumps at the t_j skid); realistic 1, rubber on a floor.
+* ``friction``: ideal 100 (with 20, 196 m/s^2, the wheel skids where eq. S1's
+  commands jump at the t_j: 9.49 cm per interval from (0, 2, 0) at eps 0.5);
+  realistic 1, rubber on a floor.
 * ``solref`` (normal row): ideal direct -1e6 -3000 (stiff); realistic MuJoCo's
   default 0.02 1, the softness of a tyre.  Stiffening it (0.005 1 for all rows)
   cut the creep but made the fitted closed loop fail (prediction error 31 cm).
@@ -48,9 +49,9 @@ Every parameter and its reason:
   and the elliptic cone then has no grip left sideways.
 * ``kv_drive``, ``kv_steer``: ideal 20, 150; realistic 30, 20.  A stiff steering
   servo (implicitfast integrates its damping) follows w; a stiffer drive servo
-  yanks the wheel where v jumps (kv 100 / 60: 33 cm per interval), kv_drive 25
-  or 30 doubles the worst ideal prediction error (1.2, 1.5 cm), 15 costs
-  tracking (0.9 cm).
+  yanks the wheel where v jumps (kv 100 / 60 on the old ideal preset: 33 cm per
+  interval), and kv_drive 25 or 30 raise the worst ideal prediction error from
+  0.80 to 1.17 and 1.50 cm.
 * commands (``control_dt``): ideal 1 ms.  The loop holds (v, w) over a period
   with v = u2 + across u1 taken at the period's start, while the prediction
   holds the Brockett inputs: the exact unicycle under those commands misses the

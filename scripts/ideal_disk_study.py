@@ -143,6 +143,12 @@ def timing(repeat: int = 5) -> str:
     return "; ".join(parts) + f"; closed loop now / before {ratio:.2f} (median of {repeat}, interleaved)"
 
 
+def _floor_cm(value: float) -> str:
+    """A floor in cm: two decimals, or two significant digits below 0.005 cm (0 below a nanometre)."""
+    value = 100 * value
+    return "0" if value < 1e-7 else (f"{value:.2f}" if value >= 0.005 else f"{value:.2g}")
+
+
 def table(results: dict, floors: dict) -> str:
     starts = " | ".join(f"({s[0]:g}, {s[1]:g}, {s[2]:g})" for s in STARTS)
     lines = [
@@ -157,9 +163,8 @@ def table(results: dict, floors: dict) -> str:
         lines.append(f"| {name} | **{worst:.2f}** | " + " | ".join(cells) + f" | {dev} | {r['slip']:.3g} | "
                      f"{r['seconds']:.1f} |")
     for label, rows in floors.items():
-        cells = [f"{100 * v:.2g}" for row in rows for v in row]
-        worst = 100 * max(max(row) for row in rows)
-        lines.append(f"| command floor, {label} (no MuJoCo) | **{worst:.2g}** | "
+        cells = [_floor_cm(v) for row in rows for v in row]
+        lines.append(f"| command floor, {label} (no MuJoCo) | **{_floor_cm(max(max(row) for row in rows))}** | "
                      + " | ".join(cells) + " | | | |")
     return "\n".join(lines)
 

@@ -112,14 +112,15 @@ def test_disk_follows_the_kinematic_model(disk_runs):
 
 
 
-@pytest.mark.parametrize("start, eps, before", [((0.0, 2.0, 0.0), 0.5, 0.0949), ((0.5, -1.8, -3.0), 1.0, 0.0264)])
-def test_ideal_disk_predicts_every_interval_to_1_cm_from_the_hardest_starts_2_m_away(start, eps, before):
+@pytest.mark.parametrize("start, eps", [((0.0, 2.0, 0.0), 0.5), ((0.5, -1.8, -3.0), 1.0)])
+def test_ideal_disk_predicts_every_interval_to_1_cm_from_the_hardest_starts_2_m_away(start, eps):
     # the two worst of scripts/ideal_disk_study.py's 16 runs (9.49 and 2.64 cm before the preset's
-    # 1 ms commands, friction 100 and kv 20 / 150); their largest errors come in the first intervals
+    # 1 ms commands, friction 100 and kv 20 / 150; 0.28 and 0.80 cm now over 20 s), whose largest
+    # errors come in the first intervals
     run = run_closed_loop("disk", start=start, eps=eps, duration=2.0)
     errors = run.interval_prediction_error
     assert len(errors) >= 2 and run.failure is None
-    assert errors.max() <= 0.01 < before
+    assert errors.max() <= 0.01
 
 def test_record_follows_the_contract_and_the_twin_is_exact(disk_runs):
     run = disk_runs[0.5]

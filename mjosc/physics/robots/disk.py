@@ -121,7 +121,7 @@ class RollingDisk(Robot):
     scene_file = "rolling_disk/scene.xml"
     PRESET_TABLE = {
         "ideal": dict(timestep=5e-4, friction=100.0, solref=(-1e6, -3000.0), slip_decay_steps=None, condim=3,
-                      kv_drive=20.0, kv_steer=150.0, v_max=None, w_max=None, control_dt=1e-3),
+                      kv_drive=20.0, kv_steer=150.0, v_max=None, w_max=None, control_dt=2e-3),
         "realistic": dict(timestep=1e-3, friction=1.0, solref=(0.02, 1.0), slip_decay_steps=1.0, condim=3,
                           kv_drive=30.0, kv_steer=20.0, v_max=2.0, w_max=8.0, control_dt=1e-2),
     }

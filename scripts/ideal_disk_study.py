@@ -7,11 +7,12 @@ the standard run from (1, 1, 0.5) (max deviation from the twin at eps 0.25,
 0.5 and 1, the demo's lateral slip rms at eps 0.5) and the wall time of the
 variant's 19 runs.
 
-A last block needs no MuJoCo: the *command floor*.  The loop holds (v, w) over
-a control period, with v = u2 + across u1 evaluated at the period's start,
-while the prediction holds the Brockett inputs (u1, u2); the exact unicycle
-under the held (v, w) (arcs) already misses the held-u prediction by the
-floor, whatever the physics.  It scales with the control period.
+The runs use the loop as it is: (v, w) held over each 2 ms control period, v = u2 + across u1
+with ``across`` predicted to the period's midpoint (:func:`mjosc.physics.control.command`).
+A last block needs no MuJoCo: the *command floor*, the gap between the held-u prediction and
+the exact unicycle under held (v, w) (arcs), whatever the physics.  With ``across`` taken at
+the period's start (the loop before) it scales with the period; at the midpoint it vanishes
+to second order.
 
     python scripts/ideal_disk_study.py [--out docs/ideal_disk_study.md] [--duration 20]
 """
@@ -40,25 +41,21 @@ STARTS = ((2.0, 0.0, 0.0), (1.5, -1.2, 2.5), (0.0, 2.0, 0.0), (0.0, -2.0, 1.5), 
 EPS = (0.5, 1.0)
 STANDARD = (1.0, 1.0, 0.5)
 IDEAL = RollingDisk.PRESET_TABLE["ideal"]
-# The ideal preset before this study: 2 ms commands, friction 20, servos kv 30 (drive) and 20 (steer).
-BEFORE = dict(IDEAL, friction=20.0, kv_drive=30.0, kv_steer=20.0, control_dt=2e-3)
+# The ideal preset before this study: friction 20, servos kv 30 (drive) and 20 (steer); 2 ms commands.
+BEFORE = dict(IDEAL, friction=20.0, kv_drive=30.0, kv_steer=20.0)
 VARIANTS = {
-    "before (2 ms commands, friction 20, kv 30 / 20)": (BEFORE, {}),
+    "before (friction 20, kv 30 / 20)": (BEFORE, {}),
     "before + noslip 10": (BEFORE, {"noslip_iterations": 10}),
     "before + friction 50": (dict(BEFORE, friction=50.0), {}),
-    "before + kv_drive 15": (dict(BEFORE, kv_drive=15.0), {}),
+    "before + friction 100": (dict(BEFORE, friction=100.0), {}),
     "before + kv 100 / 60": (dict(BEFORE, kv_drive=100.0, kv_steer=60.0), {}),
-    "before + 1 ms commands": (dict(BEFORE, control_dt=1e-3), {}),
-    "1 ms commands, friction 100": (dict(BEFORE, control_dt=1e-3, friction=100.0), {}),
-    "1 ms, friction 100, kv 30 / 150": (dict(BEFORE, control_dt=1e-3, friction=100.0, kv_steer=150.0), {}),
-    "1 ms, friction 100, kv 20 / 150 (preset)": (dict(BEFORE, control_dt=1e-3, friction=100.0, kv_drive=20.0,
-                                                       kv_steer=150.0), {}),
-    "1 ms, friction 300, kv 60 / 40": (dict(BEFORE, control_dt=1e-3, friction=300.0, kv_drive=60.0,
-                                             kv_steer=40.0), {}),
+    "friction 100, kv 30 / 150": (dict(BEFORE, friction=100.0, kv_steer=150.0), {}),
+    "friction 100, kv 20 / 150 (preset)": (IDEAL, {}),
+    "friction 300, kv 60 / 40": (dict(BEFORE, friction=300.0, kv_drive=60.0, kv_steer=40.0), {}),
     "preset + friction 20": (dict(IDEAL, friction=20.0), {}),
     "preset + kv_drive 25": (dict(IDEAL, kv_drive=25.0), {}),
     "preset + timestep 0.25 ms": (dict(IDEAL, timestep=2.5e-4), {}),
-    "preset + 0.5 ms commands": (dict(IDEAL, control_dt=5e-4), {}),
+    "preset + 1 ms commands": (dict(IDEAL, control_dt=1e-3), {}),
 }
 
 

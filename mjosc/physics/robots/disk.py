@@ -14,7 +14,7 @@ friction rows their own reference (``solreffriction``) apart from the normal row
 preset      timestep  friction  normal solref       friction rows        kv drive,   limits v, w     commands
                                                                          steer                       every
 ==========  ========  ========  ==================  ===================  ==========  ==============  ========
-ideal       0.5 ms    100       direct -1e6 -3000   as the normal row    20, 150     none            1 ms
+ideal       0.5 ms    100       direct -1e6 -3000   as the normal row    20, 150     none            2 ms
 realistic   1 ms      1         0.02 1 (MuJoCo's)   deadbeat -1 -1055.6  30, 20      2 m/s, 8 rad/s  10 ms
 ==========  ========  ========  ==================  ===================  ==========  ==============  ========
 
@@ -52,11 +52,11 @@ Every parameter and its reason:
   yanks the wheel where v jumps (kv 100 / 60 on the old ideal preset: 33 cm per
   interval), and kv_drive 25 or 30 raise the worst ideal prediction error from
   0.80 to 1.17 and 1.50 cm.
-* commands (``control_dt``): ideal 1 ms.  The loop holds (v, w) over a period
-  with v = u2 + across u1 taken at the period's start, while the prediction
-  holds the Brockett inputs: the exact unicycle under those commands misses the
-  prediction by up to 1.68 cm at 2 ms (from (0.5, -1.8, -3) at eps 1), 0.84 cm
-  at 1 ms, whatever the physics.  Realistic 10 ms, limits 2 m/s, 8 rad/s.
+* commands (``control_dt``): ideal 2 ms, realistic 10 ms; limits 2 m/s, 8 rad/s
+  (realistic).  The loop holds (v, w) over a period with v = u2 + across u1,
+  ``across`` predicted to the period's midpoint: taken at the period's start, the
+  exact unicycle under those commands missed the held-u prediction by up to 1.68 cm
+  per interval at 2 ms (from (0.5, -1.8, -3) at eps 1), whatever the physics.
 
 Measured (mujoco 4.0.1; ``python scripts/slip_study.py --robot disk``, lateral
 slip in mm/s; ``mjosc run --robot disk --preset realistic --start 1,1,0.5

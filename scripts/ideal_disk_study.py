@@ -7,8 +7,9 @@ the standard run from (1, 1, 0.5) (max deviation from the twin at eps 0.25,
 0.5 and 1, the demo's lateral slip rms at eps 0.5) and the wall time of the
 variant's 19 runs.
 
-The runs use the loop as it is: (v, w) held over each 2 ms control period, v = u2 + across u1
-with ``across`` predicted to the period's midpoint (:func:`mjosc.physics.control.command`).
+The loop holds (v, w) over each 2 ms control period, v = u2 + across u1 with ``across`` taken at
+the period's start or (the preset's ``speed_lead`` 0.5) predicted to its midpoint
+(:func:`mjosc.physics.control.command`).
 A last block needs no MuJoCo: the *command floor*, the gap between the held-u prediction and
 the exact unicycle under held (v, w) (arcs), whatever the physics.  With ``across`` taken at
 the period's start (the loop before) it scales with the period; at the midpoint it vanishes
@@ -41,8 +42,9 @@ STARTS = ((2.0, 0.0, 0.0), (1.5, -1.2, 2.5), (0.0, 2.0, 0.0), (0.0, -2.0, 1.5), 
 EPS = (0.5, 1.0)
 STANDARD = (1.0, 1.0, 0.5)
 IDEAL = RollingDisk.PRESET_TABLE["ideal"]
-# The ideal preset before this study: friction 20, servos kv 30 (drive) and 20 (steer); 2 ms commands.
-BEFORE = dict(IDEAL, friction=20.0, kv_drive=30.0, kv_steer=20.0)
+# The ideal preset before this study: friction 20, servos kv 30 (drive) and 20 (steer); 2 ms commands,
+# v from the pose at each period's start.
+BEFORE = dict(IDEAL, friction=20.0, kv_drive=30.0, kv_steer=20.0, speed_lead=0.0)
 VARIANTS = {
     "before (friction 20, kv 30 / 20)": (BEFORE, {}),
     "before + noslip 10": (BEFORE, {"noslip_iterations": 10}),
@@ -50,7 +52,8 @@ VARIANTS = {
     "before + friction 100": (dict(BEFORE, friction=100.0), {}),
     "before + kv 100 / 60": (dict(BEFORE, kv_drive=100.0, kv_steer=60.0), {}),
     "friction 100, kv 30 / 150": (dict(BEFORE, friction=100.0, kv_steer=150.0), {}),
-    "friction 100, kv 20 / 150 (preset)": (IDEAL, {}),
+    "friction 100, kv 20 / 150, v at the period's start": (dict(IDEAL, speed_lead=0.0), {}),
+    "friction 100, kv 20 / 150, v at its midpoint (preset)": (IDEAL, {}),
     "friction 300, kv 60 / 40": (dict(BEFORE, friction=300.0, kv_drive=60.0, kv_steer=40.0), {}),
     "preset + friction 20": (dict(IDEAL, friction=20.0), {}),
     "preset + kv_drive 25": (dict(IDEAL, kv_drive=25.0), {}),

@@ -92,15 +92,16 @@ def brockett_state(heading, along, across):
     return heading, along, 2.0 * across - heading * along
 
 
-def command(u1, u2, along, across, half, k: Kernel):
+def command(u1, u2, along, across, lead, k: Kernel):
     """Brockett inputs held over a segment -> the commanded forward speed v and the applied (clipped) (v, w).
 
-    v = u2 + across u1 with ``across`` taken at the segment's midpoint, ``half`` seconds on, as the
-    held inputs move it (across' = u1 along, along' = u2): like u, a midpoint value, so the held
-    (v, w) follow the held-u prediction to second order.  With the pose at the segment's start
-    instead, the exact unicycle misses the prediction by up to 1.7 cm per interval at 2 ms.
+    v = u2 + across u1 with ``across`` taken ``lead`` seconds into the segment, as the held inputs
+    move it (across' = u1 along, along' = u2).  At the segment's midpoint (the robot's
+    ``speed_lead`` 0.5) v is, like u, a midpoint value and the held (v, w) follow the held-u
+    prediction to second order; at its start (0) the exact unicycle misses the prediction by up
+    to 1.7 cm per interval with 2 ms periods.
     """
-    v = u2 + (across + u1 * half * (along + 0.5 * half * u2)) * u1
+    v = u2 + (across + u1 * lead * (along + 0.5 * lead * u2)) * u1
     return v, k.clamp(v, -k.v_max, k.v_max), k.clamp(u1, -k.w_max, k.w_max)
 
 

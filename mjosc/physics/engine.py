@@ -113,7 +113,7 @@ def run_periods(robot, model, data, spec: RunSpec, k: Kernel, *, progress=None) 
     plan, feedback, gth = spec.plan, spec.feedback, k.goal_heading
     sensordata, qpos, ctrl, numbers = data.sensordata, data.qpos, data.ctrl, data.warning.number
     starts, lengths, t_mid, record = (a.tolist() for a in (plan.start, plan.length, plan.t_mid, plan.record))
-    halves = (0.5 * spec.timing.dt * plan.length).tolist()
+    leads = (robot.speed_lead * spec.timing.dt * plan.length).tolist()
     first = plan.interval_first.tolist()
     sampled = feedback.mode == "sampled"
     log_rows, slip_rows, records, interval_x = [], [], [], []
@@ -138,7 +138,7 @@ def run_periods(robot, model, data, spec: RunSpec, k: Kernel, *, progress=None) 
             u1, u2 = U1[s - offset], U2[s - offset]
         else:
             u1, u2 = classical_controls(feedback, heading, along, across, t_mid[s])
-        v, va, wa = command(u1, u2, along, across, halves[s], k)
+        v, va, wa = command(u1, u2, along, across, leads[s], k)
         write_ctrl(ctrl, va, wa, k)
         if record[s]:
             records.append((starts[s], qpos.copy(), (px, py, heading + gth), (v, u1), (va, wa)))
@@ -177,7 +177,8 @@ def run_intervals(robot, model, data, spec: RunSpec, k: Kernel, vector: Kernel, 
         u1, u2 = sampled_controls(feedback, np.array(x), plan.t_mid[a:b])
         h = plan.length[a:b] * spec.timing.dt
         x1, x2, x3 = held_flow(x, u1, u2, h)
-        v, va, wa = command(u1, u2, x2[:-1], 0.5 * (x3[:-1] + x1[:-1] * x2[:-1]), 0.5 * h, vector)
+        v, va, wa = command(u1, u2, x2[:-1], 0.5 * (x3[:-1] + x1[:-1] * x2[:-1]), robot.speed_lead * h,
+                              vector)
         ctrl = np.zeros((b - a, len(k.ctrl_rows)))
         write_ctrl(ctrl.T, va, wa, k)
         mujoco.mj_getState(model, data, state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
@@ -256,7 +257,7 @@ def run_batch(robot, batch, specs, groups, k: Kernel):
     sensors, ctrl, qpos = batch.bind("sensordata").T, batch.bind("ctrl").T, batch.bind("qpos")
     numbers = batch.warning[:, :, 1]
     starts, lengths, record = plan.start.tolist(), plan.length.tolist(), plan.record.tolist()
-    halves = (0.5 * specs[0].timing.dt * plan.length).tolist()
+    leads = (robot.speed_lead * specs[0].timing.dt * plan.length).tolist()
     n, n_segments, n_records = batch.nsim, len(starts), int(np.count_nonzero(plan.record))
     heading = np.array([spec.heading0 for spec in specs], float)
     never = n_segments + 1
@@ -267,7 +268,7 @@ def run_batch(robot, batch, specs, groups, k: Kernel):
         failed_at[diverged(numbers) & (failed_at == never)] = s
         px, py, heading, along, across = sense(sensors, heading, k)
         u1, u2 = _group_controls(groups, s, heading, along, across, tables, interval_x)
-        v, va, wa = command(u1, u2, along, across, halves[s], k)
+        v, va, wa = command(u1, u2, along, across, leads[s], k)
         write_ctrl(ctrl, va, wa, k)
         if record[s]:
             log.record(s, qpos, (px, py, heading + k.goal_heading), (v, u1), (va, wa))

@@ -107,6 +107,8 @@ class Robot:
     accel_max, alpha_max: acceleration limits for the commands (m/s^2, rad/s^2)
         or None: what a controller should respect (the robot does not enforce them).
     control_dt: the preset's command period (s): each command is held that long.
+    speed_lead: where in each held period an eq. S1 loop takes the pose in v = u2 + across u1:
+        0 its start (default), 0.5 its midpoint (:func:`mjosc.physics.control.command`).
     latency_periods: command latency of the preset, in control periods; applied
         by :class:`CommandQueue` (``robot.command_queue()``), not by :meth:`command`.
     sensing: None (ground truth, the default) or a :class:`~mjosc.physics.robots.sensing.PoseSensing`
@@ -144,6 +146,7 @@ class Robot:
         self.model = model
         self.timestep = float(model.opt.timestep)
         self.control_dt = float(params["control_dt"])
+        self.speed_lead = float(params.get("speed_lead", 0.0))
         self._bind(model)
         self.ctrl_matrix = np.asarray(self._ctrl_matrix(), float)
         self._set_actuator_limits(model)

@@ -51,12 +51,14 @@ Every parameter and its reason:
   servo (implicitfast integrates its damping) follows w; a stiffer drive servo
   yanks the wheel where v jumps (kv 100 / 60 on the old ideal preset: 33 cm per
   interval), and kv_drive 25 or 30 raise the worst ideal prediction error from
-  0.80 to 1.17 and 1.50 cm.
+  0.23 to 0.50 and 1.06 cm.
 * commands (``control_dt``): ideal 2 ms, realistic 10 ms; limits 2 m/s, 8 rad/s
-  (realistic).  The loop holds (v, w) over a period with v = u2 + across u1,
-  ``across`` predicted to the period's midpoint: taken at the period's start, the
-  exact unicycle under those commands missed the held-u prediction by up to 1.68 cm
-  per interval at 2 ms (from (0.5, -1.8, -3) at eps 1), whatever the physics.
+  (realistic).  The loop holds (v, w) over a period with v = u2 + across u1; the
+  ideal preset takes ``across`` at the period's midpoint (``speed_lead`` 0.5): at
+  its start the exact unicycle under those commands misses the held-u prediction by
+  up to 1.68 cm per interval at 2 ms (from (0.5, -1.8, -3) at eps 1), whatever the
+  physics.  The realistic disk (10 ms periods, clipped commands) keeps the start:
+  there the midpoint made eq. S1 at eps 0.25 diverge under the clip.
 
 Measured (mujoco 4.0.1; ``python scripts/slip_study.py --robot disk``, lateral
 slip in mm/s; ``mjosc run --robot disk --preset realistic --start 1,1,0.5
@@ -72,10 +74,10 @@ preset (1 ms, deadbeat rows)    3.9         1.4         0.26            3.36 cm
 
 The ideal preset between starts up to 2 m from the goal (``python
 scripts/ideal_disk_study.py``, 8 starts x eps 0.5 and 1): the interval prediction
-error stays <= 0.80 cm on all 16 runs (9.49 cm before, with friction 20, kv 30 / 20
-and 2 ms commands), MuJoCo within about 1 mm of the command floor above; the
-standard run's max deviation from the twin fell at eps 0.25, 0.5 and 1 (1.95, 0.246,
-2.45 -> 0.374, 0.214, 2.22 cm).  docs/robots.md has the table.
+error stays <= 0.23 cm on all 16 runs (9.49 cm before, with friction 20, kv 30 / 20
+and v from the pose at the period's start); the standard run's max deviation from
+the twin fell at eps 0.25, 0.5 and 1 (1.95, 0.246, 2.45 -> 0.156, 0.107, 1.56 cm).
+docs/robots.md has the table.
 
 Slip still appears where friction runs out: at friction 0.3 (2.9 m/s^2) the
 limit turn (4 m/s^2) slides sideways at 0.48 m/s, and a command jump skids.
@@ -121,7 +123,8 @@ class RollingDisk(Robot):
     scene_file = "rolling_disk/scene.xml"
     PRESET_TABLE = {
         "ideal": dict(timestep=5e-4, friction=100.0, solref=(-1e6, -3000.0), slip_decay_steps=None, condim=3,
-                      kv_drive=20.0, kv_steer=150.0, v_max=None, w_max=None, control_dt=2e-3),
+                      kv_drive=20.0, kv_steer=150.0, v_max=None, w_max=None, control_dt=2e-3,
+                      speed_lead=0.5),
         "realistic": dict(timestep=1e-3, friction=1.0, solref=(0.02, 1.0), slip_decay_steps=1.0, condim=3,
                           kv_drive=30.0, kv_steer=20.0, v_max=2.0, w_max=8.0, control_dt=1e-2),
     }

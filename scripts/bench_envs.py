@@ -1,6 +1,6 @@
 """Steps per second of the mjosc environments against Gymnasium's CartPole-v1, in one process.
 
-    python scripts/bench_envs.py [--steps 20000] [--repeat 3]
+    python scripts/bench_envs.py [--steps 20000] [--repeat 5]
 
 Every env is made with ``gymnasium.make`` (so the usual wrappers are included) and
 stepped with pre-drawn uniform actions, resetting when an episode ends; each figure is
@@ -39,25 +39,39 @@ def env_steps_per_second(env_id: str, steps: int, repeat: int, **kwargs) -> floa
     rates = []
     for _ in range(repeat):
         env.reset(seed=0)
-        rates.append(steps / _run_env(env, actions)[0])
+        rates.append(steps / _run_env(env, actions))
     env.close()
     return statistics.median(rates)
 
 
-def _run_env(env, actions, trace=None):
-    """Step ``env`` through ``actions`` (resetting at episode ends); the wall time.  ``trace``
-    (a MuJoCo env) collects what its physics alone must replay: each episode's start state and
-    every step's actuator commands."""
+def _run_env(env, actions):
+    """Step ``env`` through ``actions`` (resetting at episode ends); the wall time."""
     start = time.perf_counter()
     for action in actions:
         _, _, terminated, truncated, _ = env.step(action)
-        if trace is not None:
-            trace[-1][1].append(env.unwrapped.data.ctrl.copy())
         if terminated or truncated:
             env.reset()
-            if trace is not None:
-                trace.append((_state(env.unwrapped), []))
-    return time.perf_counter() - start, trace
+    return time.perf_counter() - start
+
+
+def _run_env_traced(env, actions):
+    """:func:`_run_env` of a MuJoCo env that also collects what its physics alone must replay: each
+    episode's start state and the index of its first step, and every step's actuator commands (a
+    (steps, nu) array).
+    The commands are read from a view of ``data.ctrl`` bound once (the env keeps its MjData), so the
+    recording costs the timed loop one row copy per step."""
+    base = env.unwrapped
+    ctrl = base.data.ctrl
+    ctrls = np.empty((len(actions), base.model.nu))
+    episodes = [(_state(base), 0)]
+    start = time.perf_counter()
+    for k, action in enumerate(actions):
+        _, _, terminated, truncated, _ = env.step(action)
+        ctrls[k] = ctrl
+        if terminated or truncated:
+            env.reset()
+            episodes.append((_state(base), k + 1))
+    return time.perf_counter() - start, (episodes, ctrls)
 
 
 def _state(env) -> np.ndarray:
@@ -74,10 +88,12 @@ def _physics_alone(env, trace) -> float:
 
     model, data, skip = env.model, mujoco.MjData(env.model), env.frame_skip
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    episodes, ctrls = trace
+    ends = [first for _, first in episodes[1:]] + [len(ctrls)]
     start = time.perf_counter()
-    for state, ctrls in trace:
+    for (state, first), end in zip(episodes, ends):
         mujoco.mj_setState(model, data, state, spec)
-        for ctrl in ctrls:
+        for ctrl in ctrls[first:end]:
             data.ctrl[:] = ctrl
             mujoco.mj_step(model, data, nstep=skip)
     return time.perf_counter() - start
@@ -90,7 +106,7 @@ def mujoco_env_ratio(env_id: str, steps: int, repeat: int, **kwargs) -> tuple[fl
     env_times, physics_times = [], []
     for _ in range(repeat):
         env.reset(seed=0)
-        elapsed, trace = _run_env(env, actions, [(_state(env.unwrapped), [])])
+        elapsed, trace = _run_env_traced(env, actions)
         env_times.append(elapsed)
         physics_times.append(_physics_alone(env.unwrapped, trace))
     env.close()

@@ -37,6 +37,24 @@ OBSERVATION_NAMES = (
 )
 
 
+_BELOW_ONE = math.nextafter(1.0, 0.0)  # the largest phase
+
+
+def _action_pair(action) -> tuple[float, float]:
+    """(a_v, a_w) of an action, checked: 2 finite numbers (a float array of shape (2,) on one tolist)."""
+    if type(action) is np.ndarray and action.shape == (2,) and action.dtype.char in "fd":
+        a_v, a_w = action.tolist()  # float() of each entry, in one call
+    else:
+        flat = np.asarray(action, dtype=float).reshape(-1)
+        if flat.shape != (2,):
+            raise MjoscError(f"action must be 2 finite numbers (v, w) scaled to [-1, 1], got {flat!r}")
+        a_v, a_w = float(flat[0]), float(flat[1])
+    if not (math.isfinite(a_v) and math.isfinite(a_w)):
+        raise MjoscError("action must be 2 finite numbers (v, w) scaled to [-1, 1], "
+                         f"got {np.asarray(action, dtype=float).reshape(-1)!r}")
+    return a_v, a_w
+
+
 def arc_step(pose, v: float, w: float, dt: float) -> np.ndarray:
     """Exact unicycle motion for constant (v, w) over dt (a circular arc or a line)."""
     x, y, th = pose
@@ -83,6 +101,7 @@ class NonholonomicEnv(gym.Env, abc.ABC):
         self.dt = _positive(dt, "dt")
         self.v_max = _positive(v_max, "v_max")
         self.w_max = _positive(w_max, "w_max")
+        self._action_scale = (self.v_max, self.w_max)  # info["action_scale"]: one immutable tuple
         self.goal = _pose(goal, "goal")
         self._goal = tuple(float(g) for g in self.goal)  # the hot path works on floats
         self._goal_cos, self._goal_sin = math.cos(self._goal[2]), math.sin(self._goal[2])
@@ -144,9 +163,9 @@ class NonholonomicEnv(gym.Env, abc.ABC):
 
     def phase(self) -> float:
         """(t mod eps) / eps, computed from the step count so rounding never lands on 1."""
-        ratio = self.time / self.eps
+        ratio = self._steps * self.dt / self.eps
         frac = ratio - math.floor(ratio + 1e-9)
-        return float(min(max(frac, 0.0), math.nextafter(1.0, 0.0)))
+        return float(min(max(frac, 0.0), _BELOW_ONE))
 
     def pose_error(self, pose_goal: np.ndarray) -> float:
         """sqrt(x^2 + y^2 + wrap(theta)^2) in the goal frame: one number for display only.
@@ -172,26 +191,28 @@ class NonholonomicEnv(gym.Env, abc.ABC):
         xg, yg = coords.rotate_to_goal(x - gx, y - gy, self._goal_cos, self._goal_sin)
         return xg, yg, th - gth
 
-    def _goal_frame_observation(self, pose) -> tuple[np.ndarray, tuple]:
+    def _goal_frame_observation(self, pose, phase: float) -> tuple[np.ndarray, tuple]:
         """(observation, (x_goal, y_goal, theta_goal, x1, x2, x3)) of a world pose, unchecked."""
-        xg, yg, thg = self._goal_frame(*(float(p) for p in pose))
+        x, y, th = pose.tolist() if type(pose) is np.ndarray else (float(p) for p in pose)
+        xg, yg, thg = self._goal_frame(x, y, th)
         along, across = coords.along_across(xg, yg, thg, math.sin, math.cos)
         x1, x2, x3 = thg, along, 2.0 * across - thg * along  # coords.brockett_components on floats
-        obs = np.array([xg, yg, math.cos(thg), math.sin(thg), x1, x2, x3, self.phase()], dtype=np.float32)
+        obs = np.array([xg, yg, math.cos(thg), math.sin(thg), x1, x2, x3, phase], dtype=np.float32)
         return obs, (xg, yg, thg, x1, x2, x3)
 
     def _observe(self, pose: np.ndarray, extra: dict, *, v=0.0, w=0.0, v_cmd=0.0, w_cmd=0.0, saturated=False):
         # unchecked scalar maps: the pose came from _place/_advance, the goal was checked in __init__
-        obs, (xg, yg, thg, x1, x2, x3) = self._goal_frame_observation(pose)
+        phase = self.phase()
+        obs, (xg, yg, thg, x1, x2, x3) = self._goal_frame_observation(pose, phase)
         measured = extra.get("measured_pose")
         if measured is not None:  # the agent sees its sensors' pose; info and success keep the true one
-            obs = self._goal_frame_observation(measured)[0]
+            obs = self._goal_frame_observation(measured, phase)[0]
         position, heading = position_heading_errors(xg, yg, thg)
         info = {
-            "time": self.time,
+            "time": self._steps * self.dt,
             "dt": self.dt,
             "eps": self.eps,
-            "action_scale": (self.v_max, self.w_max),
+            "action_scale": self._action_scale,
             "pose": pose.copy(),
             "pose_goal": np.array([xg, yg, thg]),
             "brockett": np.array([x1, x2, x3]),
@@ -229,30 +250,25 @@ class NonholonomicEnv(gym.Env, abc.ABC):
         return self._observe(pose, extra)
 
     def step(self, action):
-        action = np.asarray(action, dtype=float).reshape(-1)
-        if action.shape != (2,):
-            raise MjoscError(f"action must be 2 finite numbers (v, w) scaled to [-1, 1], got {action!r}")
-        a_v, a_w = float(action[0]), float(action[1])
-        if not (math.isfinite(a_v) and math.isfinite(a_w)):
-            raise MjoscError(f"action must be 2 finite numbers (v, w) scaled to [-1, 1], got {action!r}")
+        a_v, a_w = _action_pair(action)
         c_v, c_w = min(max(a_v, -1.0), 1.0), min(max(a_w, -1.0), 1.0)
         saturated = c_v != a_v or c_w != a_w
-        v_cmd, w_cmd = a_v * self.v_max, a_w * self.w_max
-        v, w = c_v * self.v_max, c_w * self.w_max
+        v_max, w_max, dt = self.v_max, self.w_max, self.dt
+        v, w = c_v * v_max, c_w * w_max
         pose, extra = self._advance(v, w)
         # a MuJoCo robot may clip again at its own actuator limits
         v, w = extra.pop("v_applied", v), extra.pop("w_applied", w)
-        robot_saturated = bool(extra.pop("robot_saturated", False))  # popped always: never left in info
-        saturated = saturated or robot_saturated
+        if extra.pop("robot_saturated", False):  # popped always: never left in info
+            saturated = True
         self._steps += 1
         self._pose = pose
-        self._path.append(pose.copy())
-        obs, info = self._observe(pose, extra, v=v, w=w, v_cmd=v_cmd, w_cmd=w_cmd, saturated=saturated)
-        reward = -(info["V"] + self.effort_weight * (v * v + w * w)) * self.dt
-        self._held = self._held + self.dt if info["in_tolerance"] else 0.0
-        terminated = info["in_tolerance"] and self._held >= self.hold_time - 1e-9
+        self._path.append(pose)  # never changed in place: the info gets a copy
+        obs, info = self._observe(pose, extra, v=v, w=w, v_cmd=a_v * v_max, w_cmd=a_w * w_max, saturated=saturated)
+        reward = -(info["V"] + self.effort_weight * (v * v + w * w)) * dt
+        inside = info["in_tolerance"]
+        self._held = self._held + dt if inside else 0.0
         # a failed simulation (MuJoCo reset itself) ends the episode, never as a success
-        truncated = bool(info.get("diverged", False))
-        if self.episode_steps is not None and self._steps >= self.episode_steps:
-            truncated = True
-        return obs, float(reward), bool(terminated and not truncated), truncated, info
+        truncated = bool(extra.get("diverged", False)) or (self.episode_steps is not None
+                                                           and self._steps >= self.episode_steps)
+        terminated = inside and self._held >= self.hold_time - 1e-9 and not truncated
+        return obs, float(reward), bool(terminated), truncated, info

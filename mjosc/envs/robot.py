@@ -23,13 +23,14 @@ from mjosc.unicycle.tolerance import position_heading_errors
 from mjosc.envs.base import NonholonomicEnv, _arc
 from mjosc.errors import MjoscError
 from mjosc.physics.robots import make_robot
-from mjosc.physics.stepping import advance, check_representable, diverged, mujoco_warnings_to
+from mjosc.physics.stepping import RESET_WARNINGS, advance, check_representable, mujoco_warnings_to
 
 #: Step length the default frame_skip aims at (s): frame_skip = round(DEFAULT_DT / timestep).
 DEFAULT_DT = 0.02
 #: Action scale when the preset has no limit (the ideal presets): the same as Unicycle-v0.
 DEFAULT_V_MAX = 5.0
 DEFAULT_W_MAX = 6.0
+_POSITION, _VELOCITY, _ACCELERATION = RESET_WARNINGS
 
 #: The process whose env first made an OpenGL context.  A process forked from it
 #: inherits a GL state that no longer works: rendering there hangs on EGL.
@@ -91,41 +92,45 @@ class RobotEnv(NonholonomicEnv):
         self._twin_path: list[tuple] = []
         self.warning_messages: list[str] = []  # MuJoCo's warnings (not stdout and MUJOCO_LOG.TXT)
         self._renderer = None  # made on the first render(): no GL context before that
-        # for the hot path: a live (1, nsensordata) view for slip
-        self._sensor_rows = self.data.sensordata[None]
-        self._warning_numbers = self.data.warning.number  # live view
+        # for the hot path: live views of the warning counters and the actuator commands
+        self._warning_numbers = self.data.warning.number
+        self._ctrl = self.data.ctrl
         self._ctrl_matrix_t = self.robot.ctrl_matrix.T
-        self._wheel_bound = self.robot._ctrl_bound().tolist() if self.robot.wheel_speed_max is not None else None
+        self._wheel_bound = None  # the rim-speed clip's bound per wheel rate (rad/s), on floats
+        if self.robot.wheel_speed_max is not None:
+            if self.robot.ctrl_matrix.shape[0] != 2:  # _command's clip is written for two wheels
+                raise MjoscError(f"a rim-speed limit needs two wheels, {self.robot_name} has "
+                                 f"{self.robot.ctrl_matrix.shape[0]} actuators; set wheel_speed_max=None")
+            self._wheel_bound = tuple(self.robot._ctrl_bound().tolist())
         # Robot.clip's np.linalg.solve(ctrl_matrix, rates) is LAPACK's getrf + getrs: the factors once, getrs
         # per step (bitwise the same solution, a fifth of the cost)
         self._ctrl_lu = scipy.linalg.lu_factor(self.robot.ctrl_matrix)
 
     # -- physics -------------------------------------------------------
-    def _read_pose(self) -> tuple[float, float, float]:
-        """Robot.read_pose on one list conversion of sensordata (the same arithmetic)."""
-        s, p, q = self.data.sensordata.tolist(), self.robot.pos_adr, self.robot.quat_adr
-        return s[p], s[p + 1], coords.yaw_from_quaternion(s[q], s[q + 1], s[q + 2], s[q + 3], math.atan2)
+    def _read_pose(self, sensors: list) -> tuple[float, float, float]:
+        """Robot.read_pose on sensordata as a list (the same arithmetic)."""
+        p, q = self.robot.pos_adr, self.robot.quat_adr
+        return sensors[p], sensors[p + 1], coords.yaw_from_quaternion(sensors[q], sensors[q + 1], sensors[q + 2],
+                                                                      sensors[q + 3], math.atan2)
 
     def _sensed_pose(self) -> np.ndarray:
-        x, y, th = self._read_pose()
+        x, y, th = self._read_pose(self.data.sensordata.tolist())
         return np.array([x, y, self._unwrap(th)])
 
-    def _physics_info(self) -> dict:
-        lateral, longitudinal = self.robot.slip_arrays(self._sensor_rows)
-        longitudinal = np.asarray(longitudinal)[0]
-        if longitudinal.ndim:  # per wheel: the largest (signed), as Robot.slip
-            longitudinal = longitudinal[int(np.argmax(np.abs(longitudinal)))]
+    def _physics_info(self, sensors: list, x: float, y: float) -> dict:
+        """Slip (Robot.slip's numbers) from sensordata as a list, and the twin's state; (x, y): the pose reported."""
+        lateral, longitudinal = self.robot.slip_from_readings(sensors)
         tx, ty, tth = self._twin
         xg, yg, thg = self._goal_frame(tx, ty, tth)
         along, across = coords.along_across(xg, yg, thg, math.sin, math.cos)
         position, heading = position_heading_errors(xg, yg, thg)
         return {
-            "lateral_slip": float(lateral[0]),
-            "longitudinal_slip": float(longitudinal),
+            "lateral_slip": lateral,
+            "longitudinal_slip": longitudinal,
             "twin_pose": np.array(self._twin),
             "twin_brockett": np.array([thg, along, 2.0 * across - thg * along]),
             "twin_pose_error": math.sqrt(position * position + heading * heading),
-            "twin_deviation": math.hypot(self._pose_now[0] - tx, self._pose_now[1] - ty),
+            "twin_deviation": math.hypot(x - tx, y - ty),
             "preset": self.preset,
         }
 
@@ -137,25 +142,25 @@ class RobotEnv(NonholonomicEnv):
             self.robot.set_pose(self.data, pose)
         self._unwrap = coords.HeadingUnwrapper(self.goal[2])
         sensed = self._sensed_pose()
-        self._pose_now = sensed
         self._twin = tuple(float(c) for c in pose)
         self._twin_path = [self._twin]
-        return {**self._physics_info(), "sensed_pose": sensed}
+        x, y, _ = sensed.tolist()
+        return {**self._physics_info(self.data.sensordata.tolist(), x, y), "sensed_pose": sensed}
 
     def _command(self, v: float, w: float) -> tuple[float, float, bool]:
         """Robot.command for finite floats (the base checked the action): Robot.clip's box and rim-speed
-        clips and Robot.ctrl_for's product, on floats and one (2,) array instead of broadcast arrays."""
+        clips on floats, and Robot.ctrl_for's product written straight into data.ctrl (np.dot into the
+        buffer: the same BLAS product, bit for bit)."""
         robot = self.robot
         vc = v if robot.v_max is None else min(max(v, -robot.v_max), robot.v_max)
         wc = w if robot.w_max is None else min(max(w, -robot.w_max), robot.w_max)
-        ctrl = np.array((vc, wc)) @ self._ctrl_matrix_t
+        np.dot(np.array((vc, wc)), self._ctrl_matrix_t, out=self._ctrl)
         if self._wheel_bound is not None:
-            rates, bound = ctrl.tolist(), self._wheel_bound
-            clipped = [min(max(r, -b), b) for r, b in zip(rates, bound)]
-            if clipped != rates:  # the motion that the clipped wheel rates make
-                vc, wc = _lapack.dgetrs(*self._ctrl_lu, np.array(clipped))[0].tolist()
-                ctrl = np.array((vc, wc)) @ self._ctrl_matrix_t
-        self.data.ctrl[:] = ctrl
+            (left, right), (left_max, right_max) = self._ctrl.tolist(), self._wheel_bound
+            left_clipped, right_clipped = min(max(left, -left_max), left_max), min(max(right, -right_max), right_max)
+            if left_clipped != left or right_clipped != right:  # the motion that the clipped wheel rates make
+                vc, wc = _lapack.dgetrs(*self._ctrl_lu, np.array((left_clipped, right_clipped)))[0].tolist()
+                np.dot(np.array((vc, wc)), self._ctrl_matrix_t, out=self._ctrl)
         return vc, wc, vc != v or wc != w
 
     def _advance(self, v, w):
@@ -168,18 +173,21 @@ class RobotEnv(NonholonomicEnv):
             advance(self.model, self.data, self.frame_skip)
         finally:
             mujoco.set_mju_user_warning(previous)
-        self._twin = _arc(*self._twin, v_applied, w_applied, self.dt)
-        self._twin_path.append(self._twin)
-        x, y, th = self._read_pose()
-        reset = bool(diverged(self._warning_numbers)) or not math.isfinite(x + y + th)
+        self._twin = twin = _arc(*self._twin, v_applied, w_applied, self.dt)
+        self._twin_path.append(twin)
+        sensors = self.data.sensordata.tolist()
+        x, y, th = self._read_pose(sensors)
+        numbers = self._warning_numbers.tolist()  # stepping.diverged on a list
+        reset = numbers[_POSITION] + numbers[_VELOCITY] + numbers[_ACCELERATION] > 0 or not math.isfinite(x + y + th)
         if reset:
             # MuJoCo reset itself (or blew up): report the last good pose and end the episode
             pose = self._pose.copy()
+            x, y, _ = pose.tolist()
         else:
             pose = np.array([x, y, self._unwrap(th)])
-        self._pose_now = pose
-        extra = self._physics_info()
-        extra.update(v_applied=v_applied, w_applied=w_applied, robot_saturated=saturated, diverged=reset)
+        extra = self._physics_info(sensors, x, y)
+        extra["v_applied"], extra["w_applied"], extra["robot_saturated"] = v_applied, w_applied, saturated
+        extra["diverged"] = reset
         return pose, extra
 
     # -- rendering -----------------------------------------------------

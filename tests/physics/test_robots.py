@@ -104,6 +104,30 @@ def test_realistic_disk_slides_where_friction_runs_out():
     assert held <= 5e-3 and slid >= 0.1  # measured 3.9 mm/s and 0.48 m/s
 
 
+@pytest.mark.parametrize("name", ["disk", "diffdrive", "car"])
+def test_slip_from_readings_is_slip_bit_for_bit(name):
+    """The float hot path of the envs against Robot.slip's arrays: random readings with the wheels'
+    magnitudes tied, signed zeros and NaNs (np.argmax: the first maximum, NaN counting as one)."""
+    robot = make_robot(name, preset="realistic")
+    data = robot.make_data()
+    rng = np.random.default_rng(3)
+    specials = [0.0, -0.0, np.nan, 1.0, -1.0]
+    for k in range(400):
+        row = rng.normal(0.0, 2.0, data.sensordata.shape)
+        if k % 3 == 0:  # special values on a few entries
+            picks = rng.integers(0, row.size, 4)
+            row[picks] = rng.choice(specials, 4)
+        data.sensordata[:] = row
+        got, want = robot.slip_from_readings(row.tolist()), robot.slip(data)
+        assert np.array(got).tobytes() == np.array(want).tobytes(), (k, got, want)
+    if name == "diffdrive":  # both wheels slipping equally, once per sign: the left wheel's (argmax's tie)
+        for left_rate, right_rate in ((2.0, -2.0), (-2.0, 2.0)):
+            data.sensordata[:] = 0.0
+            data.sensordata[robot.left_rate_adr], data.sensordata[robot.right_rate_adr] = left_rate, right_rate
+            got = robot.slip_from_readings(data.sensordata.tolist())
+            assert got == robot.slip(data) and got[1] == -robot.radius * left_rate
+
+
 def test_command_queue_applies_the_previous_periods_command():
     robot = make_robot("diffdrive", preset="realistic")
     data = robot.make_data()

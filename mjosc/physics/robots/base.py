@@ -277,6 +277,16 @@ class Robot:
         lon = np.atleast_1d(np.asarray(lon)[0])
         return float(lat[0]), float(lon[int(np.argmax(np.abs(lon)))])
 
+    def slip_from_readings(self, sensors: list) -> tuple[float, float]:
+        """:meth:`slip`'s numbers from sensordata as a list (``data.sensordata.tolist()``): one robot's hot loop.
+
+        This fallback goes through :meth:`slip_arrays`; the robots override it with the same
+        arithmetic on floats.
+        """
+        lat, lon = self.slip_arrays(np.array(sensors, float)[None])
+        lon = np.atleast_1d(np.asarray(lon)[0])
+        return float(lat[0]), float(lon[int(np.argmax(np.abs(lon)))])
+
     def travel(self, data: mujoco.MjData) -> float:  # pragma: no cover - abstract
         """Distance rolled so far by the axle midpoint according to the wheel encoders (m)."""
         raise MjoscError(f"{type(self).__name__} has no wheel encoders")

@@ -189,3 +189,16 @@ class DiffDrive(Robot):
         left = contact_forward - half * yaw_rate - r * s[:, self.left_rate_adr]
         right = contact_forward + half * yaw_rate - r * s[:, self.right_rate_adr]
         return lateral + r * roll_rate, np.stack([left, right], axis=-1)
+
+    def slip_from_readings(self, sensors: list) -> tuple[float, float]:
+        """:meth:`slip_arrays` of one sensordata list on floats (the same arithmetic, bit for bit); the
+        longitudinal slip is the wheel's with the larger magnitude, the left one on a tie or a NaN
+        (``np.argmax`` of the magnitudes: the first maximum, NaN counting as one)."""
+        v, g, r = self.vel_adr, self.gyro_adr, self.radius
+        half = self.track / 2
+        contact_forward = sensors[v] - r * sensors[g + 1]
+        yaw_rate = sensors[g + 2]
+        left = contact_forward - half * yaw_rate - r * sensors[self.left_rate_adr]
+        right = contact_forward + half * yaw_rate - r * sensors[self.right_rate_adr]
+        right_wins = left == left and (abs(right) > abs(left) or right != right)
+        return sensors[v + 1] + r * sensors[g], right if right_wins else left

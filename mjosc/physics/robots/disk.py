@@ -173,3 +173,7 @@ class RollingDisk(Robot):
         """
         s = np.asarray(sensordata)
         return s[:, self.vel_adr + 1], s[:, self.vel_adr] - self.radius * s[:, self.axle_rate_adr]
+
+    def slip_from_readings(self, sensors: list) -> tuple[float, float]:
+        """:meth:`slip_arrays` of one sensordata list, on floats (the same arithmetic, bit for bit)."""
+        return sensors[self.vel_adr + 1], sensors[self.vel_adr] - self.radius * sensors[self.axle_rate_adr]

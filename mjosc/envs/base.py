@@ -185,23 +185,29 @@ class NonholonomicEnv(gym.Env, abc.ABC):
         heading = self.np_random.uniform(-self.start_heading, self.start_heading)
         return coords.from_goal_frame((r * math.cos(bearing), r * math.sin(bearing), heading), self.goal)
 
-    def _goal_frame(self, x: float, y: float, th: float) -> tuple[float, float, float]:
-        """Unchecked scalar coords.to_goal_frame (the goal was checked in __init__)."""
+    def _goal_frame_brockett(self, x: float, y: float, th: float) -> tuple:
+        """(x_goal, y_goal, theta_goal, x1, x2, x3, cos theta_goal, sin theta_goal) of a world pose on floats,
+        unchecked (the goal was checked in __init__): coords.rotate_to_goal, along_across and
+        brockett_components written out, the same arithmetic."""
         gx, gy, gth = self._goal
-        xg, yg = coords.rotate_to_goal(x - gx, y - gy, self._goal_cos, self._goal_sin)
-        return xg, yg, th - gth
+        c, s = self._goal_cos, self._goal_sin
+        dx, dy = x - gx, y - gy
+        xg, yg, thg = c * dx + s * dy, c * dy - s * dx, th - gth
+        cos_th, sin_th = math.cos(thg), math.sin(thg)
+        along = xg * cos_th + yg * sin_th
+        return xg, yg, thg, thg, along, 2.0 * (xg * sin_th - yg * cos_th) - thg * along, cos_th, sin_th
 
     def _goal_frame_observation(self, pose, phase: float) -> tuple[np.ndarray, tuple]:
         """(observation, (x_goal, y_goal, theta_goal, x1, x2, x3)) of a world pose, unchecked."""
         x, y, th = pose.tolist() if type(pose) is np.ndarray else (float(p) for p in pose)
-        xg, yg, thg = self._goal_frame(x, y, th)
-        along, across = coords.along_across(xg, yg, thg, math.sin, math.cos)
-        x1, x2, x3 = thg, along, 2.0 * across - thg * along  # coords.brockett_components on floats
-        obs = np.array([xg, yg, math.cos(thg), math.sin(thg), x1, x2, x3, phase], dtype=np.float32)
+        xg, yg, thg, x1, x2, x3, cos_th, sin_th = self._goal_frame_brockett(x, y, th)
+        obs = np.array([xg, yg, cos_th, sin_th, x1, x2, x3, phase], dtype=np.float32)
         return obs, (xg, yg, thg, x1, x2, x3)
 
-    def _observe(self, pose: np.ndarray, extra: dict, *, v=0.0, w=0.0, v_cmd=0.0, w_cmd=0.0, saturated=False):
-        # unchecked scalar maps: the pose came from _place/_advance, the goal was checked in __init__
+    def _observe(self, pose: np.ndarray, extra: dict, *, v: float = 0.0, w: float = 0.0, v_cmd: float = 0.0,
+                 w_cmd: float = 0.0, saturated: bool = False):
+        # unchecked scalar maps: the pose came from _place/_advance, the goal was checked in __init__;
+        # v, w, v_cmd, w_cmd are floats and saturated a bool (step makes them so)
         phase = self.phase()
         obs, (xg, yg, thg, x1, x2, x3) = self._goal_frame_observation(pose, phase)
         measured = extra.get("measured_pose")
@@ -220,11 +226,11 @@ class NonholonomicEnv(gym.Env, abc.ABC):
             "heading_error": heading,
             "pose_error": math.sqrt(position * position + heading * heading),
             "V": 0.5 * self.gamma * (x1 * x1 + x2 * x2 + x3 * x3),
-            "v": float(v),
-            "w": float(w),
-            "v_command": float(v_cmd),
-            "w_command": float(w_cmd),
-            "saturated": bool(saturated),
+            "v": v,
+            "w": w,
+            "v_command": v_cmd,
+            "w_command": w_cmd,
+            "saturated": saturated,
             "in_tolerance": position <= self.tol_position and heading <= self.tol_heading,
         }
         info.update(extra)

@@ -87,15 +87,22 @@ class RobotEnv(NonholonomicEnv):
         self.traces = bool(traces)
         self.model = self.robot.model
         self.data = self.robot.make_data()
-        self._unwrap = coords.HeadingUnwrapper(self.goal[2])
         self._twin = tuple(self._goal)  # floats: the hot path's arithmetic is scalar
         self._twin_path: list[tuple] = []
         self.warning_messages: list[str] = []  # MuJoCo's warnings (not stdout and MUJOCO_LOG.TXT)
         self._renderer = None  # made on the first render(): no GL context before that
-        # for the hot path: live views of the warning counters and the actuator commands
+        # for the hot path: live views of the sensors, the warning counters and the actuator commands
+        self._sensordata = self.data.sensordata
         self._warning_numbers = self.data.warning.number
         self._ctrl = self.data.ctrl
+        self._warning_sink = self.warning_messages.append  # the list is cleared, never replaced
+        self._heading = self._goal[2]  # the continuous heading sensed last (rad)
         self._ctrl_matrix_t = self.robot.ctrl_matrix.T
+        # a diagonal actuator map (the disk's, ctrl = (v / r, w)) is written on floats: each row's product has
+        # one exact zero term, so BLAS's number is the one product, a zero as +0.0 (its sum starts from +0.0)
+        matrix = self.robot.ctrl_matrix
+        diagonal = matrix.shape == (2, 2) and matrix[0, 1] == 0.0 and matrix[1, 0] == 0.0
+        self._ctrl_diagonal = (float(matrix[0, 0]), float(matrix[1, 1])) if diagonal else None
         self._wheel_bound = None  # the rim-speed clip's bound per wheel rate (rad/s), on floats
         if self.robot.wheel_speed_max is not None:
             if self.robot.ctrl_matrix.shape[0] != 2:  # _command's clip is written for two wheels
@@ -114,21 +121,22 @@ class RobotEnv(NonholonomicEnv):
                                                                       sensors[q + 3], math.atan2)
 
     def _sensed_pose(self) -> np.ndarray:
-        x, y, th = self._read_pose(self.data.sensordata.tolist())
-        return np.array([x, y, self._unwrap(th)])
+        """The pose at a start: the heading wrapped into (-pi, pi] about the goal's (coords.HeadingUnwrapper)."""
+        x, y, th = self._read_pose(self._sensordata.tolist())
+        self._heading = coords.HeadingUnwrapper(self.goal[2])(th)
+        return np.array([x, y, self._heading])
 
     def _physics_info(self, sensors: list, x: float, y: float) -> dict:
         """Slip (Robot.slip's numbers) from sensordata as a list, and the twin's state; (x, y): the pose reported."""
         lateral, longitudinal = self.robot.slip_from_readings(sensors)
-        tx, ty, tth = self._twin
-        xg, yg, thg = self._goal_frame(tx, ty, tth)
-        along, across = coords.along_across(xg, yg, thg, math.sin, math.cos)
+        tx, ty, tth = twin = self._twin
+        xg, yg, thg, x1, x2, x3, _, _ = self._goal_frame_brockett(tx, ty, tth)
         position, heading = position_heading_errors(xg, yg, thg)
         return {
             "lateral_slip": lateral,
             "longitudinal_slip": longitudinal,
-            "twin_pose": np.array(self._twin),
-            "twin_brockett": np.array([thg, along, 2.0 * across - thg * along]),
+            "twin_pose": np.array(twin),
+            "twin_brockett": np.array([x1, x2, x3]),
             "twin_pose_error": math.sqrt(position * position + heading * heading),
             "twin_deviation": math.hypot(x - tx, y - ty),
             "preset": self.preset,
@@ -140,21 +148,24 @@ class RobotEnv(NonholonomicEnv):
         self.warning_messages.clear()
         with mujoco_warnings_to(self.warning_messages):
             self.robot.set_pose(self.data, pose)
-        self._unwrap = coords.HeadingUnwrapper(self.goal[2])
         sensed = self._sensed_pose()
         self._twin = tuple(float(c) for c in pose)
         self._twin_path = [self._twin]
         x, y, _ = sensed.tolist()
-        return {**self._physics_info(self.data.sensordata.tolist(), x, y), "sensed_pose": sensed}
+        return {**self._physics_info(self._sensordata.tolist(), x, y), "sensed_pose": sensed}
 
     def _command(self, v: float, w: float) -> tuple[float, float, bool]:
         """Robot.command for finite floats (the base checked the action): Robot.clip's box and rim-speed
         clips on floats, and Robot.ctrl_for's product written straight into data.ctrl (np.dot into the
-        buffer: the same BLAS product, bit for bit)."""
+        buffer: the same BLAS product, bit for bit; a diagonal map on floats)."""
         robot = self.robot
         vc = v if robot.v_max is None else min(max(v, -robot.v_max), robot.v_max)
         wc = w if robot.w_max is None else min(max(w, -robot.w_max), robot.w_max)
-        np.dot(np.array((vc, wc)), self._ctrl_matrix_t, out=self._ctrl)
+        if self._ctrl_diagonal is not None:
+            ctrl, (drive, steer) = self._ctrl, self._ctrl_diagonal
+            ctrl[0], ctrl[1] = 0.0 + vc * drive, 0.0 + wc * steer
+        else:
+            np.dot(np.array((vc, wc)), self._ctrl_matrix_t, out=self._ctrl)
         if self._wheel_bound is not None:
             (left, right), (left_max, right_max) = self._ctrl.tolist(), self._wheel_bound
             left_clipped, right_clipped = min(max(left, -left_max), left_max), min(max(right, -right_max), right_max)
@@ -168,14 +179,14 @@ class RobotEnv(NonholonomicEnv):
         # the state was last made consistent by the previous advance or mj_forward at reset;
         # MuJoCo's warnings go to warning_messages (mujoco_warnings_to, without contextlib's cost)
         previous = mujoco.get_mju_user_warning()
-        mujoco.set_mju_user_warning(self.warning_messages.append)
+        mujoco.set_mju_user_warning(self._warning_sink)
         try:
             advance(self.model, self.data, self.frame_skip)
         finally:
             mujoco.set_mju_user_warning(previous)
         self._twin = twin = _arc(*self._twin, v_applied, w_applied, self.dt)
         self._twin_path.append(twin)
-        sensors = self.data.sensordata.tolist()
+        sensors = self._sensordata.tolist()
         x, y, th = self._read_pose(sensors)
         numbers = self._warning_numbers.tolist()  # stepping.diverged on a list
         reset = numbers[_POSITION] + numbers[_VELOCITY] + numbers[_ACCELERATION] > 0 or not math.isfinite(x + y + th)
@@ -184,7 +195,9 @@ class RobotEnv(NonholonomicEnv):
             pose = self._pose.copy()
             x, y, _ = pose.tolist()
         else:
-            pose = np.array([x, y, self._unwrap(th)])
+            # coords.HeadingUnwrapper's step on a float (th is finite: checked above)
+            self._heading = heading = coords.continue_heading(self._heading, th)
+            pose = np.array([x, y, heading])
         extra = self._physics_info(sensors, x, y)
         extra["v_applied"], extra["w_applied"], extra["robot_saturated"] = v_applied, w_applied, saturated
         extra["diverged"] = reset

@@ -234,3 +234,23 @@ def test_a_diverged_step_matches_the_reference(env_id, tmp_path, monkeypatch):
         if want[3]:
             break
     assert want[3] and want[4]["diverged"]
+
+
+@pytest.mark.parametrize("env_id", ["mjosc/RollingDisk-v0", "mjosc/DiffDrive-v0"])
+@pytest.mark.parametrize("preset", ["ideal", "realistic"])
+def test_the_float_command_writes_robot_commands_ctrl(env_id, preset):
+    """RobotEnv._command (the disk's diagonal map on floats, the rim-speed clip on floats) against
+    Robot.command (numpy's clip, BLAS's product, np.linalg.solve): the same ctrl bits and applied (v, w)."""
+    env = gym.make(env_id, preset=preset).unwrapped
+    data = env.robot.make_data()
+    rng = np.random.default_rng(5)
+    commands = rng.uniform(-3.0, 3.0, (3000, 2)) * (env.v_max, env.w_max)
+    commands[::4] = 0.0
+    commands[1::5, 0] = -0.0
+    commands[2::6, 1] = -0.0
+    commands[3::7] = (-0.0, -0.0)
+    for v, w in commands.tolist():
+        got = env._command(v, w)
+        want = env.robot.command(data, v, w)
+        assert_same(got, want, f"command ({v!r}, {w!r})")
+        assert env.data.ctrl.tobytes() == data.ctrl.tobytes(), (v, w, env.data.ctrl, data.ctrl)

@@ -4,8 +4,8 @@
 
 Every env is made with ``gymnasium.make`` (so the usual wrappers are included) and
 stepped with pre-drawn uniform actions, resetting when an episode ends; each figure is
-the median of ``--repeat`` timings (env and physics runs interleaved: the machine may be
-shared).  Targets (issue 11):
+the median of ``--repeat`` timings (a MuJoCo env's steps and their bare physics replay
+interleaved in blocks of ``--block`` steps: the machine may be shared).  Targets (issue 11):
 
 - Unicycle-v0 at >= 1/4 of CartPole-v1's steps/s;
 - RollingDisk-v0 and DiffDrive-v0: a whole env step <= 1.5x the time of its physics alone
@@ -55,11 +55,10 @@ def _run_env(env, actions):
 
 
 def _run_env_traced(env, actions):
-    """:func:`_run_env` of a MuJoCo env that also collects what its physics alone must replay: each
-    episode's start state and the index of its first step, and every step's actuator commands (a
-    (steps, nu) array).
-    The commands are read from a view of ``data.ctrl`` bound once (the env keeps its MjData), so the
-    recording costs the timed loop one row copy per step."""
+    """:func:`_run_env` of a MuJoCo env that also collects what its physics alone must replay: the start
+    state and that of each episode after a reset with the index of its first step, and every step's
+    actuator commands (a (steps, nu) array).  The commands are read from a view of ``data.ctrl`` bound
+    once (the env keeps its MjData), so the recording costs the timed loop one row copy per step."""
     base = env.unwrapped
     ctrl = base.data.ctrl
     ctrls = np.empty((len(actions), base.model.nu))
@@ -82,11 +81,12 @@ def _state(env) -> np.ndarray:
     return state
 
 
-def _physics_alone(env, trace) -> float:
-    """The same physics as the env's run: each episode's start, its commands, frame_skip mj_steps each."""
+def _physics_alone(env, data, trace) -> float:
+    """The same physics as the env's run, on ``data`` (a second MjData of the env's model): each
+    episode's start, its commands, frame_skip mj_steps each."""
     import mujoco
 
-    model, data, skip = env.model, mujoco.MjData(env.model), env.frame_skip
+    model, skip = env.model, env.frame_skip
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     episodes, ctrls = trace
     ends = [first for _, first in episodes[1:]] + [len(ctrls)]
@@ -99,16 +99,29 @@ def _physics_alone(env, trace) -> float:
     return time.perf_counter() - start
 
 
-def mujoco_env_ratio(env_id: str, steps: int, repeat: int, **kwargs) -> tuple[float, float, float]:
-    """(env steps/s, physics-alone steps/s, median of the interleaved time ratios env / physics)."""
+def mujoco_env_ratio(env_id: str, steps: int, repeat: int, block: int = 250, **kwargs) -> tuple[float, float, float]:
+    """(env steps/s, physics-alone steps/s, median of the time ratios env / physics over ``repeat`` runs).
+
+    Each run alternates ``block`` env steps with the bare replay of those steps, so that both see the
+    same load of a shared machine (a block's replay starts from the state the env had before it)."""
+    import mujoco
+
     env = gym.make(env_id, **kwargs)
     actions = _actions(env, steps)
+    replay = mujoco.MjData(env.unwrapped.model)
     env_times, physics_times = [], []
     for _ in range(repeat):
         env.reset(seed=0)
-        elapsed, trace = _run_env_traced(env, actions)
-        env_times.append(elapsed)
-        physics_times.append(_physics_alone(env.unwrapped, trace))
+        env_time = physics_time = 0.0
+        for first in range(0, steps, block):
+            elapsed, trace = _run_env_traced(env, actions[first:first + block])
+            env_time += elapsed
+            physics_time += _physics_alone(env.unwrapped, replay, trace)
+            episodes, ctrls = trace
+            if episodes[-1][1] < len(ctrls) and not np.array_equal(replay.qpos, env.unwrapped.data.qpos):
+                raise RuntimeError(f"{env_id}: the bare replay left the env's trajectory; the ratio would be wrong")
+        env_times.append(env_time)
+        physics_times.append(physics_time)
     env.close()
     ratios = [e / p for e, p in zip(env_times, physics_times)]
     return steps / statistics.median(env_times), steps / statistics.median(physics_times), statistics.median(ratios)
@@ -118,6 +131,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000, help="env steps per timing (default 20000)")
     parser.add_argument("--repeat", type=int, default=5, help="timings per env, median kept (default 5)")
+    parser.add_argument("--block", type=int, default=250,
+                        help="MuJoCo env steps between two physics-alone replays (default 250)")
     args = parser.parse_args(argv)
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs; medians of {args.repeat}")
 
@@ -130,7 +145,7 @@ def main(argv=None) -> int:
     print(f"\n{'env (preset)':<34} {'env steps/s':>11} {'physics only':>13} {'ratio':>6}  target <= 1.5")
     for env_id in ("mjosc/RollingDisk-v0", "mjosc/DiffDrive-v0"):
         for preset in ("ideal", "realistic"):
-            full, bare, ratio = mujoco_env_ratio(env_id, mujoco_steps, args.repeat, preset=preset)
+            full, bare, ratio = mujoco_env_ratio(env_id, mujoco_steps, args.repeat, args.block, preset=preset)
             print(f"{env_id + ' (' + preset + ')':<34} {full:>11,.0f} {bare:>13,.0f} {ratio:>6.2f}")
     return 0
 

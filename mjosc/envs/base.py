@@ -277,4 +277,4 @@ class NonholonomicEnv(gym.Env, abc.ABC):
         truncated = bool(extra.get("diverged", False)) or (self.episode_steps is not None
                                                            and self._steps >= self.episode_steps)
         terminated = inside and self._held >= self.hold_time - 1e-9 and not truncated
-        return obs, float(reward), bool(terminated), truncated, info
+        return obs, float(reward), terminated, truncated, info

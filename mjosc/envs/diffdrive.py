@@ -101,8 +101,8 @@ class DiffDriveEnv(RobotEnv):
             "linear_acceleration_max": robot.accel_max, "angular_acceleration_max": robot.alpha_max}
 
     def _drive_info(self, extra: dict) -> dict:
-        extra.update(drive_limits=None if self.drive_limits is None else dict(self.drive_limits),
-                     latency_periods=self.latency_periods)
+        extra["drive_limits"] = None if self.drive_limits is None else dict(self.drive_limits)  # the caller's copy
+        extra["latency_periods"] = self.latency_periods
         if self.robot.sensing is not None:
             x, y, th = self.robot.measure_pose(self.data, self.time)
             extra["measured_pose"] = np.array([x, y, self._measured_unwrap(th)])

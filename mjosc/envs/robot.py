@@ -106,8 +106,8 @@ class RobotEnv(NonholonomicEnv):
         self._wheel_bound = None  # the rim-speed clip's bound per wheel rate (rad/s), on floats
         if self.robot.wheel_speed_max is not None:
             if self.robot.ctrl_matrix.shape[0] != 2:  # _command's clip is written for two wheels
-                raise MjoscError(f"a rim-speed limit needs two wheels, {self.robot_name} has "
-                                 f"{self.robot.ctrl_matrix.shape[0]} actuators; set wheel_speed_max=None")
+                raise MjoscError(f"RobotEnv clips the rim speed of two wheels; robot {self.robot_name!r} has "
+                                 f"{self.robot.ctrl_matrix.shape[0]} actuators: give its preset no wheel_speed_max")
             self._wheel_bound = tuple(self.robot._ctrl_bound().tolist())
         # Robot.clip's np.linalg.solve(ctrl_matrix, rates) is LAPACK's getrf + getrs: the factors once, getrs
         # per step (bitwise the same solution, a fifth of the cost)

@@ -161,51 +161,108 @@ def run_intervals(robot, model, data, spec: RunSpec, k: Kernel, vector: Kernel, 
     unicycle map v = u2 + across u1 is evaluated on the held-control prediction
     instead of the measured pose.  ``vector`` is the kernel with numpy's functions.
     """
-    plan, feedback, gth = spec.plan, spec.feedback, k.goal_heading
-    nstate = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    state0, numbers = np.empty(nstate), data.warning.number
-    log_rows, slip_rows, records, interval_x = [], [], [], []
-    heading, failed = spec.heading0, None
-    for j in range(spec.timing.n_intervals):
-        a, b = plan.interval_first[j], plan.interval_first[j + 1]
-        if progress is not None:
-            progress.update(1)
-        px, py, heading, along, across = sense(data.sensordata.tolist(), heading, k)
-        x = brockett_state(heading, along, across)
-        interval_x.append(x)
-        u1, u2 = sampled_controls(feedback, np.array(x), plan.t_mid[a:b])
-        h = plan.length[a:b] * spec.timing.dt
-        x1, x2, x3 = held_flow(x, u1, u2, h)
-        v, va, wa = command(u1, u2, 0.5 * (x3[:-1] + x1[:-1] * x2[:-1]), vector)
-        ctrl = np.zeros((b - a, len(k.ctrl_rows)))
-        write_ctrl(ctrl.T, va, wa, k)
-        mujoco.mj_getState(model, data, state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-        states, sensors = mujoco.rollout.rollout(model, data, state0, np.repeat(ctrl, plan.length[a:b], axis=0)[None])
+    plan, feedback = spec.plan, spec.feedback
+    first, h = plan.interval_first.tolist(), plan.length * spec.timing.dt
+    run = _IntervalRun(robot, model, data, spec, k)
+    interval_x, heading, failed, b = [], spec.heading0, None, 0
+    with mujoco.rollout.Rollout(nthread=0) as roller:  # one pool-less roller for the run's intervals
+        for j in range(spec.timing.n_intervals):
+            a, b = first[j], first[j + 1]
+            if progress is not None:
+                progress.update(1)
+            px, py, heading, along, across = sense(data.sensordata.tolist(), heading, k)
+            x = brockett_state(heading, along, across)
+            interval_x.append(x)
+            u1, u2 = sampled_controls(feedback, np.array(x), plan.t_mid[a:b])
+            x1, x2, x3 = held_flow(x, u1, u2, h[a:b])
+            v, va, wa = command(u1, u2, 0.5 * (x3[:-1] + x1[:-1] * x2[:-1]), vector)
+            heading = run.interval(roller, a, b, heading, (u1, u2, v, va, wa))
+            if diverged(run.numbers) or not run.end_finite:
+                failed = b = run.segments_before_reset(a, b)
+                break
+    return run.log(b, heading, interval_x, failed)
+
+
+class _IntervalRun:
+    """The buffers of :func:`run_intervals`: one interval's rollout output (reused), the run's
+    per-segment arrays (commands, sensor rows, headings, qpos at the segment start), filled in place."""
+
+    def __init__(self, robot, model, data, spec: RunSpec, k: Kernel):
+        self.robot, self.model, self.data, self.spec, self.k = robot, model, data, spec, k
+        self.numbers, self.end_finite = data.warning.number, True
+        n_segments, steps = len(spec.plan.start), spec.timing.interval_steps
+        nstate = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        self.state0, self.states = np.empty((1, nstate)), np.empty((1, steps, nstate))
+        self.sensors = np.empty((1, steps, model.nsensordata))
+        self.controls = np.empty((5, n_segments))  # u1, u2, v (commanded), v and w applied
+        self.rows, self.heading = np.empty((n_segments, model.nsensordata)), np.empty(n_segments)
+        self.qpos, self.ctrl = np.empty((n_segments, model.nq)), np.empty((len(k.ctrl_rows), n_segments))
+
+    def interval(self, roller, a: int, b: int, heading: float, controls) -> float:
+        """Step segments a..b open loop from the current state; returns the heading at the last segment start."""
+        model, data, k, plan = self.model, self.data, self.k, self.spec.plan
+        for row, values in zip(self.controls, controls):
+            row[a:b] = values
+        write_ctrl(self.ctrl[:, a:b], controls[3], controls[4], k)
+        lengths = plan.length[a:b]
+        nstep = int(plan.start[b - 1] + lengths[-1] - plan.start[a])
+        states, sensors = self.states[:, :nstep], self.sensors[:, :nstep]
+        mujoco.mj_getState(model, data, self.state0[0], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        self.qpos[a] = data.qpos
+        roller.rollout([model], [data], self.state0, np.repeat(self.ctrl[:, a:b].T, lengths, axis=0)[None],
+                       nstep=nstep, state=states, sensordata=sensors, skip_checks=True)
         offsets = plan.start[a:b] - plan.start[a]  # sensordata row i: the state after i steps
-        rows = sensors[0, offsets]
-        headings = continue_headings(heading, yaw_from_quaternion(*rows[:, k.quat_adr:k.quat_adr + 4].T) - gth)
-        qpos = np.concatenate([data.qpos[None], states[0, offsets[1:] - 1, 1:1 + model.nq]])
-        kept = np.flatnonzero(plan.record[a:b])  # the record instants, as whole arrays (rows below)
-        records.extend(zip(plan.start[a + kept], qpos[kept],
-                           np.stack([rows[kept, k.pos_adr], rows[kept, k.pos_adr + 1], headings[kept] + gth], axis=1),
-                           np.stack([v[kept], u1[kept]], axis=1), np.stack([va[kept], wa[kept]], axis=1)))
-        slip_rows.append(rows)
-        log_rows.append(np.stack(np.broadcast_arrays(u1, u2, v, va, wa), axis=1))
-        heading = headings[-1]
-        mujoco.mj_setState(model, data, states[0, -1], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        rows = self.rows[a:b]
+        np.take(sensors[0], offsets, axis=0, out=rows)
+        self.qpos[a + 1:b] = states[0, offsets[1:] - 1, 1:1 + model.nq]  # state row i: after i + 1 steps
+        headings = continue_headings(heading, yaw_from_quaternion(*rows[:, k.quat_adr:k.quat_adr + 4].T)
+                                     - k.goal_heading)
+        self.heading[a:b] = headings
+        end = states[0, -1]
+        mujoco.mj_setState(model, data, end, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         mujoco.mj_forward(model, data)
-        if diverged(numbers) or not np.all(np.isfinite(states[0, -1])):
-            failed = b
-            break
-    final = _final(data.sensordata.tolist(), heading, records[-1][2], failed is not None, k)
-    if failed is None:
-        records.append((spec.timing.total_steps, data.qpos.copy(), (final[0], final[1], final[2] + gth),
-                        records[-1][3], records[-1][4]))
-        interval_x.append(final[3])
-    # the intervals' blocks, joined once (the same rows as a list of per-step rows)
-    log_rows = np.concatenate(log_rows) if log_rows else np.zeros((0, 5))
-    slip_rows = np.concatenate(slip_rows) if slip_rows else np.zeros((0, model.nsensordata))
-    return _finish(robot, log_rows, slip_rows, records, interval_x, final, numbers, failed)
+        self.end_finite = bool(np.all(np.isfinite(end)))
+        return float(headings[-1])
+
+    def segments_before_reset(self, a: int, b: int) -> int:
+        """After a failed interval a..b: the end of its segments that started before the step in which
+        MuJoCo reset the simulation, so that nothing of the reset simulation is logged or recorded.
+
+        The reset step r is where the clock restarts (state row r, after r + 1 steps); its sensor
+        row, read after the reset, is of the reset simulation too.  A reset in the run's very
+        first step leaves the clock as it was and keeps the interval (as does a non-finite state).
+        """
+        plan = self.spec.plan
+        offsets = plan.start[a:b] - plan.start[a]
+        clock = np.concatenate([self.state0[:, 0], self.states[0, :offsets[-1] + plan.length[b - 1], 0]])
+        restarted = np.flatnonzero(~(np.diff(clock) > 0))
+        if not len(restarted):
+            return b
+        return a + int(np.searchsorted(offsets, restarted[0], side="left"))
+
+    def log(self, ran: int, heading: float, interval_x: list, failed) -> RobotLog:
+        """The log of the segments ran, the records among them, the final record unless it failed."""
+        k, spec, data = self.k, self.spec, self.data
+        gth = k.goal_heading
+        kept = np.flatnonzero(spec.plan.record[:ran])
+        rows = self.rows[kept]
+        pose = np.stack([rows[:, k.pos_adr], rows[:, k.pos_adr + 1], self.heading[kept] + gth], axis=1)
+        u1, u2, v, va, wa = self.controls[:, :ran]
+        commanded, applied = np.stack([v[kept], u1[kept]], axis=1), np.stack([va[kept], wa[kept]], axis=1)
+        steps, qpos = spec.plan.start[kept], self.qpos[kept]
+        final = _final(data.sensordata.tolist(), heading, pose[-1], failed is not None, k)
+        if failed is None:
+            steps, qpos = np.append(steps, spec.timing.total_steps), np.vstack([qpos, data.qpos])
+            pose = np.vstack([pose, (final[0], final[1], final[2] + gth)])
+            commanded, applied = np.vstack([commanded, commanded[-1]]), np.vstack([applied, applied[-1]])
+            interval_x.append(final[3])
+        lateral, longitudinal = self.robot.slip_arrays(self.rows[:ran])
+        return RobotLog(record_step=steps, record_qpos=qpos, record_pose=pose, record_command=commanded,
+                        record_applied=applied, u1=u1, u2=u2, saturated=(v != va) | (u1 != wa),
+                        lateral=np.asarray(lateral), longitudinal=np.asarray(longitudinal),
+                        interval_x=np.array(interval_x, float).reshape(-1, 3), final_pose=final[:3],
+                        final_x=final[3], warnings=warning_counts(self.numbers),
+                        failure=None if failed is None else divergence_reason(self.numbers), v=v)
 
 
 @dataclass

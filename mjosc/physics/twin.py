@@ -61,12 +61,16 @@ def held_flow(x, u1, u2, h):
     """Exact Brockett states under piecewise-constant (u1, u2) held for durations h, from x:
     (x1, x2, x3) arrays of length len(h) + 1 (segment starts, then the end).
 
-    With u constant, x3' = u1 x2 - u2 x1 is constant along the piece (its
-    derivative u1 u2 - u2 u1 vanishes), so every piece is exact.
+    Batched: x (..., 3) with u1, u2, h (..., S) gives (..., S + 1) arrays, row by row
+    the same numbers as one call per row.  With u constant, x3' = u1 x2 - u2 x1 is
+    constant along the piece (its derivative u1 u2 - u2 u1 vanishes), so every piece is exact.
     """
-    x1 = x[0] + np.concatenate([[0.0], np.cumsum(u1 * h)])
-    x2 = x[1] + np.concatenate([[0.0], np.cumsum(u2 * h)])
-    x3 = x[2] + np.concatenate([[0.0], np.cumsum(h * (u1 * x2[:-1] - u2 * x1[:-1]))])
+    x = np.asarray(x, float)
+    zero = np.zeros(np.shape(u1)[:-1] + (1,))
+    x1 = x[..., 0, None] + np.concatenate([zero, np.cumsum(u1 * h, axis=-1)], axis=-1)
+    x2 = x[..., 1, None] + np.concatenate([zero, np.cumsum(u2 * h, axis=-1)], axis=-1)
+    x3 = x[..., 2, None] + np.concatenate([zero, np.cumsum(h * (u1 * x2[..., :-1] - u2 * x1[..., :-1]), axis=-1)],
+                                          axis=-1)
     return x1, x2, x3
 
 
@@ -76,16 +80,25 @@ def interval_prediction_errors(interval_x, interval_first, u1, u2, h, eps, dt, c
     interval_x: measured Brockett states at the interval starts and at the end (n + 1, 3);
     interval_first: each interval's first segment, with the segment count appended;
     u1, u2, h: the segments' held inputs and durations; completed: intervals known to have run to their end.
+    All full intervals are predicted in one batched :func:`held_flow` (rows padded to the longest).
     """
-    predicted, measured = [], []
-    for j in range(completed):
-        a, b = interval_first[j], interval_first[j + 1]
-        if abs(h[a:b].sum() - eps) > 0.5 * dt:
-            continue  # a last, partial interval
-        x1, x2, x3 = held_flow(interval_x[j], u1[a:b], u2[a:b], h[a:b])
-        predicted.append((x1[-1], x2[-1], x3[-1]))
-        measured.append(interval_x[j + 1])
-    if not predicted or not np.all(np.isfinite(measured)):
+    first = np.asarray(interval_first[:completed + 1])
+    if completed < 1:
         return np.zeros(0)
-    gap = brockett_to_pose(np.array(predicted)) - brockett_to_pose(np.array(measured, float))
+    a, count = first[:-1], np.diff(first)
+    full = np.abs(np.add.reduceat(h[:first[-1]], a) - eps) <= 0.5 * dt  # interval durations
+    if not np.any(full):
+        return np.zeros(0)  # only a last, partial interval
+    a, count = a[full], count[full]
+    columns = np.arange(count.max())
+    index = np.minimum(a[:, None] + columns, len(h) - 1)
+    inside = columns < count[:, None]
+    u1, u2, h = (np.where(inside, values[index], 0.0) for values in (u1, u2, h))
+    x1, x2, x3 = held_flow(np.asarray(interval_x, float)[:completed][full], u1, u2, h)
+    rows = np.arange(len(a))
+    predicted = np.stack([x1[rows, count], x2[rows, count], x3[rows, count]], axis=1)
+    measured = np.asarray(interval_x, float)[1:completed + 1][full]
+    if not np.all(np.isfinite(measured)):
+        return np.zeros(0)
+    gap = brockett_to_pose(predicted) - brockett_to_pose(measured)
     return np.hypot(gap[:, 0], gap[:, 1])

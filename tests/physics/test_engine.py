@@ -119,6 +119,69 @@ def test_interval_stepping_matches_period_stepping_closely():
         run_closed_loop("disk", start=STARTS[0], eps=0.5, duration=1.0, mode="classical", stepping="interval")
 
 
+def test_interval_stepping_records_equal_a_plain_replay_of_its_commands():
+    # the rollout's bookkeeping (sensor rows, state rows, qpos at each record): the same poses as
+    # stepping the run's own applied commands segment by segment with mj_step
+    from mjosc.physics import closed_loop, engine
+    from mjosc.physics.control import ARRAY_MATH, SCALAR_MATH, make_kernel
+
+    robot = make_robot("diffdrive")
+    spec = closed_loop._spec(robot, start=STARTS[1], goal=GOALS[1], eps=0.5, duration=1.6, mode="sampled", gamma=1.0,
+                             branch=None, record_hz=100.0, control_dt=None, tol_position=0.01, tol_heading=0.02,
+                             model_params=None, stepping="interval")
+    model, data, replay = robot.model, mujoco.MjData(robot.model), mujoco.MjData(robot.model)
+    limits = closed_loop._limits(robot)
+    closed_loop._place(robot, model, data, spec)
+    log = engine.run_intervals(robot, model, data, spec, make_kernel(robot, spec.goal, *limits, SCALAR_MATH),
+                               make_kernel(robot, spec.goal, *limits, ARRAY_MATH))
+    closed_loop._place(robot, model, replay, spec)
+    plan, pose, qpos = spec.plan, [], []
+    for s in range(len(plan.start)):
+        if plan.record[s]:
+            pose.append(replay.sensordata[robot.pos_adr:robot.pos_adr + 2].copy())
+            qpos.append(replay.qpos.copy())
+        replay.ctrl[:] = np.asarray(robot.ctrl_matrix) @ (log.v[s], log.u1[s])  # ideal: nothing clipped
+        advance(model, replay, int(plan.length[s]))
+    assert not log.saturated.any() and len(pose) == len(log.record_pose) - 1
+    np.testing.assert_allclose(log.record_pose[:-1, :2], pose, atol=1e-8, rtol=0)
+    np.testing.assert_allclose(log.record_qpos[:-1], qpos, atol=1e-8, rtol=0)
+    np.testing.assert_allclose(log.record_qpos[-1], replay.qpos, atol=1e-8, rtol=0)
+
+
+@pytest.mark.parametrize("stepping", ["period", "interval"])
+def test_recorded_qpos_is_the_recorded_pose(stepping):
+    run = run_closed_loop("disk", start=STARTS[2], eps=0.5, duration=1.2, stepping=stepping, record_hz=80.0)
+    np.testing.assert_array_equal(run.qpos[:, :2], run.pose[:, :2])  # the disk's position sensor is its origin
+
+
+def test_interval_prediction_errors_of_all_intervals_at_once_equal_one_by_one():
+    from mjosc.physics.twin import held_flow, interval_prediction_errors
+    from mjosc.unicycle.coords import brockett_to_pose
+
+    rng = np.random.default_rng(3)
+    first = np.array([0, 5, 9, 14, 16])  # intervals of 5, 4, 5 segments and a short last one
+    h = np.concatenate([np.full(5, 0.1), [0.1, 0.15, 0.15, 0.1], np.full(5, 0.1), [0.1, 0.1]])
+    u1, u2, interval_x = rng.normal(size=16), rng.normal(size=16), rng.normal(size=(5, 3))
+    errors = interval_prediction_errors(interval_x, first, u1, u2, h, 0.5, 0.01, completed=4)
+    expected = []
+    for j in range(3):  # the last interval lasts 0.2 s, not eps: no prediction error
+        a, b = first[j], first[j + 1]
+        end = np.array([c[-1] for c in held_flow(interval_x[j], u1[a:b], u2[a:b], h[a:b])])
+        expected.append(np.hypot(*(brockett_to_pose(end) - brockett_to_pose(interval_x[j + 1]))[:2]))
+    np.testing.assert_array_equal(errors, expected)
+    assert interval_prediction_errors(interval_x, first, u1, u2, h, 0.5, 0.01, completed=0).size == 0
+
+
+def test_an_interval_stepped_robot_mujoco_resets_keeps_nothing_of_the_reset(in_tmp_dir):
+    light = {"mass_scale": 1e-4}  # as in the batch test: a bad acceleration, then MuJoCo's reset
+    period = run_closed_loop("disk", start=(0.5, 0.5, 0.0), eps=1.0, duration=2.0, model_params=light)
+    interval = run_closed_loop("disk", start=(0.5, 0.5, 0.0), eps=1.0, duration=2.0, model_params=light,
+                               stepping="interval")
+    assert "MuJoCo reset" in interval.failure and interval.metrics["converged"] is False
+    assert interval.t[-1] < 2.0 and abs(interval.t[-1] - period.t[-1]) <= 0.02
+    assert np.all(np.hypot(interval.pose[:, 0], interval.pose[:, 1]) > 0.05)  # never back at the origin
+
+
 def test_bad_batch_inputs_raise_before_any_run():
     with pytest.raises(MjoscError, match="3 values"):
         run_closed_loops("disk", starts=STARTS, eps=[0.5, 1.0], duration=1.0)

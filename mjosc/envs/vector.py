@@ -49,12 +49,16 @@ _MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED)
 
 
 def arc_steps(pose: np.ndarray, v: np.ndarray, w: np.ndarray, dt: float) -> np.ndarray:
-    """:func:`mjosc.envs.base.arc_step` for N poses (N, 3) at once (the same chord formula)."""
+    """:func:`mjosc.envs.base.arc_step` for N poses (N, 3) at once (the same chord formula); a fresh array."""
     phi = 0.5 * w * dt
-    safe = np.where(phi != 0.0, phi, 1.0)
-    chord = v * dt * np.where(phi != 0.0, np.sin(safe) / safe, 1.0)
+    turning = phi != 0.0
+    safe = np.where(turning, phi, 1.0)
+    chord = v * dt * np.where(turning, np.sin(safe) / safe, 1.0)
     mid = pose[:, 2] + phi
-    return np.stack([pose[:, 0] + chord * np.cos(mid), pose[:, 1] + chord * np.sin(mid), pose[:, 2] + w * dt], axis=1)
+    out = np.empty(pose.shape)
+    out[:, 0], out[:, 1], out[:, 2] = pose[:, 0] + chord * np.cos(mid), pose[:, 1] + chord * np.sin(mid), \
+        pose[:, 2] + w * dt
+    return out
 
 
 class RobotVectorEnv(gym.vector.VectorEnv):
@@ -96,11 +100,16 @@ class RobotVectorEnv(gym.vector.VectorEnv):
         self.warning_messages: list[str] = []
         self._rngs: list = [None] * self.num_envs
         n = self.num_envs
-        self._pose, self._twin, self._heading = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n)
+        self._pose, self._twin = np.zeros((n, 3)), np.zeros((n, 3))
         self._steps, self._elapsed, self._held = np.zeros(n, int), np.zeros(n, int), np.zeros(n)
         self._autoreset = np.zeros(n, bool)
         self._all = np.ones(n, bool)
-        self._all.flags.writeable = False  # shared by the steps' masks below (copied into each info)
+        self._all.flags.writeable = False  # the stepping rows of a step without resets
+        self._none = np.zeros(n, bool)
+        self._none.flags.writeable = False
+        self._scale = np.array([self.template.v_max, self.template.w_max])
+        self._ctrl_matrix_t = np.ascontiguousarray(self.robot.ctrl_matrix.T)
+        self._goal_cos_sin = (np.cos(self.template._goal[2]), np.sin(self.template._goal[2]))
         self._action_scale = np.empty(n, object)
         self._action_scale[:] = [(self.template.v_max, self.template.w_max)] * n
         self._preset = np.full(n, self.template.preset, dtype=object)
@@ -168,154 +177,208 @@ class RobotVectorEnv(gym.vector.VectorEnv):
         zeros = np.zeros(self.num_envs)
         pose = self._sense(mask, ~mask)
         obs, info = self._observe(pose, zeros, zeros, zeros, zeros, np.zeros(self.num_envs, bool), None)
-        return obs, self._masked(info, mask)
+        return obs, self._info(info, mask)
 
     # -- stepping -------------------------------------------------------
-    def _sense(self, reset, keep) -> np.ndarray:
-        """Poses (N, 3), heading continuous, from the sensors; rows ``keep`` keep their last pose
-        (a failed simulation, or a sub-env not part of a partial reset)."""
-        s, p, q = self._sensors, self.robot.pos_adr, self.robot.quat_adr
-        raw = coords.yaw_from_quaternion(s[:, q], s[:, q + 1], s[:, q + 2], s[:, q + 3])
-        previous = np.where(reset, self.template.goal[2], self._heading)
-        heading = np.where(keep, self._heading, coords.continue_heading(previous, raw))
-        self._heading = heading
-        pose = np.where(keep[:, None], self._pose, np.stack([s[:, p], s[:, p + 1], heading], axis=1))
+    def _sense(self, reset, keep, reading=None) -> np.ndarray:
+        """Poses (N, 3), a fresh array, heading continued from the last pose's (the goal's after a reset);
+        rows ``keep`` keep their last pose (a failed simulation, or a sub-env not part of a partial reset).
+        ``reading``: :meth:`_read` of the current sensors, when the caller has it."""
+        x, y, raw = self._read() if reading is None else reading
+        previous = self._pose[:, 2] if not reset.any() else np.where(reset, self.template.goal[2], self._pose[:, 2])
+        pose = np.empty((self.num_envs, 3))
+        pose[:, 0], pose[:, 1], pose[:, 2] = x, y, coords.continue_heading(previous, raw)
+        if keep.any():
+            pose[keep] = self._pose[keep]
         self._pose = pose
         return pose
 
+    def _read(self):
+        """(x, y, yaw) of every simulation from the sensors (N,) each."""
+        s, p, q = self._sensors, self.robot.pos_adr, self.robot.quat_adr
+        return s[:, p], s[:, p + 1], coords.yaw_from_quaternion(s[:, q], s[:, q + 1], s[:, q + 2], s[:, q + 3])
+
     def step(self, actions):
         actions = np.asarray(actions, dtype=float)
-        if actions.shape != (self.num_envs, 2) or not np.all(np.isfinite(actions)):
+        if actions.shape != (self.num_envs, 2) or not np.isfinite(actions).all():
             raise MjoscError(f"actions must be ({self.num_envs}, 2) finite numbers scaled to [-1, 1], "
                              f"got shape {actions.shape}")
-        resetting = self._autoreset.copy() if self.autoreset_mode is AutoresetMode.NEXT_STEP else \
-            np.zeros(self.num_envs, bool)
         if self.autoreset_mode is AutoresetMode.DISABLED and self._autoreset.any():
             raise MjoscError("a sub-env's episode ended: reset it with options={'reset_mask': mask} first")
-        stepping = ~resetting
-        scale = np.array([self.template.v_max, self.template.w_max])
-        clipped = np.clip(actions, -1.0, 1.0)
-        commanded, wanted = actions * scale, clipped * scale
-        v, w, robot_saturated = self.robot.clip(wanted[:, 0], wanted[:, 1])
-        saturated = np.any(clipped != actions, axis=1) | robot_saturated
+        resetting = self._autoreset if self.autoreset_mode is AutoresetMode.NEXT_STEP else self._none
         every = not resetting.any()  # the common step: no sub-env resets, no masks to apply
-        dt = self.template.dt
-        with mujoco_warnings_to(self.warning_messages):
-            if every:
-                self._ctrl[:] = self._ctrl_for(v, w)
-                advance_batch(self.batch, self.template.frame_skip)
-                self._twin = arc_steps(self._twin, v, w, dt)
-            else:
-                self._ctrl[stepping] = self._ctrl_for(v, w)[stepping]
-                self.batch.step(ids=np.flatnonzero(stepping), nstep=self.template.frame_skip,
-                                stage=mujoco.mjtStage.mjSTAGE_VEL)
-                self._twin[stepping] = arc_steps(self._twin[stepping], v[stepping], w[stepping], dt)
-        self._steps[stepping] += 1
-        self._elapsed[stepping] += 1
         if not every:
-            ids = np.flatnonzero(resetting)
+            resetting = resetting.copy()  # placing them clears the flags
+        stepping = self._all if every else ~resetting
+        clipped = np.minimum(np.maximum(actions, -1.0), 1.0)  # np.clip's value, without its wrapper's cost
+        commanded, wanted = actions * self._scale, clipped * self._scale
+        v, w, robot_saturated = self.robot.clip(wanted[:, 0], wanted[:, 1])
+        saturated = (clipped != actions).any(axis=1) | robot_saturated
+        self._advance(v, w, stepping, every)
+        reading = self._read()
+        failed = self._failed(reading) if every else stepping & self._failed(reading)
+        pose = self._sense(resetting, failed, reading)
+        if not every:
+            keep = stepping.astype(float)
+            v, w, saturated = v * keep, w * keep, saturated & stepping
+            commanded = commanded * keep[:, None]
+        obs, info = self._observe(pose, v, w, commanded[:, 0], commanded[:, 1], saturated, failed)
+        reward = -(info["V"] + self.template.effort_weight * (v * v + w * w)) * self.template.dt
+        if not every:
+            reward[resetting] = 0.0
+        terminated, truncated = self._episode_ends(info, stepping, failed, every)
+        self._autoreset = terminated | truncated
+        return obs, reward, terminated, truncated, self._info(info, self._all, None if every else stepping)
+
+    def _advance(self, v, w, stepping, every: bool) -> None:
+        """Integrate the stepping sub-envs' twins, command and step them; place the resetting ones anew."""
+        frame_skip, dt = self.template.frame_skip, self.template.dt
+        if every:
+            self._twin = arc_steps(self._twin, v, w, dt)
+            self._ctrl[:] = self._ctrl_for(v, w)
+            self._steps += 1
+            self._elapsed += 1
+        else:
+            self._twin[stepping] = arc_steps(self._twin[stepping], v[stepping], w[stepping], dt)
+            self._ctrl[stepping] = self._ctrl_for(v, w)[stepping]
+            self._steps[stepping] += 1
+            self._elapsed[stepping] += 1
+        previous = mujoco.get_mju_user_warning()  # MuJoCo's warnings into warning_messages (no contextlib)
+        mujoco.set_mju_user_warning(self.warning_messages.append)
+        try:
+            if every:
+                advance_batch(self.batch, frame_skip)
+            else:
+                self.batch.step(ids=np.flatnonzero(stepping), nstep=frame_skip, stage=mujoco.mjtStage.mjSTAGE_VEL)
+        finally:
+            mujoco.set_mju_user_warning(previous)
+        if not every:
+            ids = np.flatnonzero(~stepping)
             self._seed(ids, None)
             self._place(ids, self._starts(ids, {}))
-        failed = stepping & self._failed()
-        pose = self._sense(resetting, failed)
-        if every:
-            obs, info = self._observe(pose, v, w, commanded[:, 0], commanded[:, 1], saturated, failed)
-        else:
-            keep = stepping.astype(float)
-            obs, info = self._observe(pose, v * keep, w * keep, commanded[:, 0] * keep, commanded[:, 1] * keep,
-                                      saturated & stepping, failed)
-        reward = np.where(stepping, -(info["V"] + self.template.effort_weight * (v * v + w * w)) * dt, 0.0)
-        terminated, truncated = self._episode_ends(info, stepping, failed)
-        self._autoreset = terminated | truncated
-        return obs, reward, terminated, truncated, self._masked(info, self._all, stepping)
 
     def _ctrl_for(self, v, w) -> np.ndarray:
         """Robot.ctrl_for row by row: (1, 2) @ (2, nu) products are bitwise the single env's commands
         (one (N, 2) @ (2, nu) product rounds differently, and contact dynamics amplify it)."""
-        return np.matmul(np.stack([v, w], axis=1)[:, None, :], self.robot.ctrl_matrix.T)[:, 0, :]
+        vw = np.empty((self.num_envs, 1, 2))
+        vw[:, 0, 0], vw[:, 0, 1] = v, w
+        return np.matmul(vw, self._ctrl_matrix_t)[:, 0, :]
 
-    def _failed(self) -> np.ndarray:
-        """MuJoCo reset the simulation, or its pose is no longer finite."""
-        s, p, q = self._sensors, self.robot.pos_adr, self.robot.quat_adr
-        raw = coords.yaw_from_quaternion(s[:, q], s[:, q + 1], s[:, q + 2], s[:, q + 3])
-        return diverged(self.batch.warning[:, :, 1]) | ~np.isfinite(s[:, p] + s[:, p + 1] + raw)
+    def _failed(self, reading) -> np.ndarray:
+        """MuJoCo reset the simulation, or its pose (``reading``, :meth:`_read`) is no longer finite."""
+        x, y, raw = reading
+        return diverged(self.batch.warning[:, :, 1]) | ~np.isfinite(x + y + raw)
 
-    def _episode_ends(self, info, stepping, failed):
+    def _episode_ends(self, info, stepping, failed, every: bool):
         dt, hold = self.template.dt, self.template.hold_time
         inside = info["in_tolerance"]
-        self._held = np.where(stepping, np.where(inside, self._held + dt, 0.0), self._held)
-        terminated = stepping & inside & (self._held >= hold - 1e-9) & ~failed
+        held = np.where(inside, self._held + dt, 0.0)
+        self._held = held if every else np.where(stepping, held, self._held)
+        terminated = inside & (self._held >= hold - 1e-9) & ~failed
         truncated = failed.copy()
         if self.max_episode_steps is not None:
-            truncated |= stepping & (self._elapsed >= self.max_episode_steps)  # gymnasium's TimeLimit
+            truncated |= self._elapsed >= self.max_episode_steps  # gymnasium's TimeLimit
+        if not every:
+            terminated &= stepping
+            truncated &= stepping
         return terminated, truncated
 
     # -- observations and infos ----------------------------------------
-    def _phase(self) -> np.ndarray:
-        ratio = self._steps * self.template.dt / self.template.eps
-        return np.clip(ratio - np.floor(ratio + 1e-9), 0.0, _NEXT_TO_ONE)
-
     def _observe(self, pose, v, w, v_cmd, w_cmd, saturated, failed):
-        """Observations (N, 8) float32 and the info arrays of every sub-env (RobotEnv's keys)."""
-        env = self.template
-        goal = env._goal
-        xg, yg, thg = coords.goal_frame_components(pose[:, 0], pose[:, 1], pose[:, 2], *goal)
-        x1, x2, x3 = coords.brockett_components(xg, yg, thg)
-        position, heading = pose_errors(np.stack([xg, yg, thg], axis=1))
-        phase = self._phase()
-        obs = np.stack([xg, yg, np.cos(thg), np.sin(thg), x1, x2, x3, phase], axis=1).astype(np.float32)
+        """Observations (N, 8) float32 and the info arrays of every sub-env (RobotEnv's keys), each fresh."""
+        env, n = self.template, self.num_envs
+        frame, cos, sin = self._goal_frame(pose)
+        xg, yg, thg = frame[:, 0], frame[:, 1], frame[:, 2]
+        brockett = self._brockett(frame, cos, sin)
+        position, heading, pose_error = self._errors(frame)
+        time = self._steps * env.dt
+        ratio = time / env.eps  # the phase from the step count, as RobotEnv.phase
+        obs = np.empty((n, 8), np.float32)
+        obs[:, 0], obs[:, 1], obs[:, 2], obs[:, 3] = xg, yg, cos, sin
+        obs[:, 4:7] = brockett
+        obs[:, 7] = np.minimum(np.maximum(ratio - np.floor(ratio + 1e-9), 0.0), _NEXT_TO_ONE)
+        x1, x2, x3 = brockett[:, 0], brockett[:, 1], brockett[:, 2]
         info = {
-            "time": self._steps * env.dt, "dt": np.full(self.num_envs, env.dt), "eps": np.full(self.num_envs, env.eps),
-            "action_scale": self._action_scale.copy(), "pose": pose.copy(), "pose_goal": np.stack([xg, yg, thg], axis=1),
-            "brockett": np.stack([x1, x2, x3], axis=1), "position_error": position, "heading_error": heading,
-            "pose_error": np.sqrt(position * position + heading * heading),
+            "time": time, "dt": np.full(n, env.dt), "eps": np.full(n, env.eps),
+            "action_scale": self._action_scale.copy(), "pose": pose.copy(), "pose_goal": frame,
+            "brockett": brockett, "position_error": position, "heading_error": heading, "pose_error": pose_error,
             "V": 0.5 * env.gamma * (x1 * x1 + x2 * x2 + x3 * x3), "v": v, "w": w, "v_command": v_cmd,
             "w_command": w_cmd, "saturated": saturated,
             "in_tolerance": (position <= env.tol_position) & (heading <= env.tol_heading),
         }
-        info.update(self._physics_info(pose))
+        self._physics_info(pose, info)
         if hasattr(env, "drive_limits"):  # DiffDrive-v0's limits and latency, the same for every sub-env
-            limits, n = env.drive_limits, self.num_envs
             # a dict value is laid out as Gymnasium's sync env does: one array and one mask per key
+            limits = env.drive_limits
             info["drive_limits"] = np.array([None] * n, dtype=object) if limits is None else {
                 **{key: np.full(n, value) for key, value in limits.items()},
                 **{f"_{key}": np.ones(n, bool) for key in limits}}
-            info["latency_periods"] = np.full(self.num_envs, env.latency_periods)
+            info["latency_periods"] = np.full(n, env.latency_periods)
         if failed is not None:
             info["diverged"] = failed
         return obs, info
 
-    def _physics_info(self, pose) -> dict:
+    def _goal_frame(self, pose):
+        """Goal-frame poses (N, 3) (coords.goal_frame_components) and the cos, sin of their headings (N,)."""
+        (gx, gy, gth), (cos_goal, sin_goal) = self.template._goal, self._goal_cos_sin
+        dx, dy = pose[:, 0] - gx, pose[:, 1] - gy
+        frame = np.empty((self.num_envs, 3))
+        frame[:, 0], frame[:, 1] = cos_goal * dx + sin_goal * dy, cos_goal * dy - sin_goal * dx
+        np.subtract(pose[:, 2], gth, out=frame[:, 2])
+        return frame, np.cos(frame[:, 2]), np.sin(frame[:, 2])
+
+    def _brockett(self, frame, cos, sin) -> np.ndarray:
+        """Brockett states (N, 3) of goal-frame poses (coords.brockett_components), cos and sin of their headings."""
+        x, y, th = frame[:, 0], frame[:, 1], frame[:, 2]
+        along, across = x * cos + y * sin, x * sin - y * cos
+        out = np.empty((self.num_envs, 3))
+        out[:, 0], out[:, 1], out[:, 2] = th, along, 2.0 * across - th * along
+        return out
+
+    @staticmethod
+    def _errors(frame):
+        """Position and heading errors (tolerance.pose_errors) and sqrt(p^2 + h^2) of goal-frame poses."""
+        position = np.hypot(frame[:, 0], frame[:, 1])
+        heading = np.abs(np.pi - np.mod(np.pi - frame[:, 2], 2.0 * np.pi))
+        return position, heading, np.sqrt(position * position + heading * heading)
+
+    def _physics_info(self, pose, info: dict) -> None:
         lateral, longitudinal = self.robot.slip_arrays(self._sensors)
         if np.ndim(longitudinal) > 1:  # per wheel: the largest (signed), as Robot.slip
             longitudinal = longitudinal[np.arange(len(longitudinal)), np.argmax(np.abs(longitudinal), axis=1)]
         twin = self._twin
-        goal = self.template._goal
-        tx, ty, tth = coords.goal_frame_components(twin[:, 0], twin[:, 1], twin[:, 2], *goal)
-        position, heading = pose_errors(np.stack([tx, ty, tth], axis=1))
-        return {
+        frame, cos, sin = self._goal_frame(twin)
+        info.update({
             "lateral_slip": np.array(lateral, float), "longitudinal_slip": np.array(longitudinal, float),
-            "twin_pose": twin.copy(), "twin_brockett": np.stack(coords.brockett_components(tx, ty, tth), axis=1),
-            "twin_pose_error": np.sqrt(position * position + heading * heading),
+            "twin_pose": twin.copy(), "twin_brockett": self._brockett(frame, cos, sin),
+            "twin_pose_error": self._errors(frame)[2],
             "twin_deviation": np.hypot(pose[:, 0] - twin[:, 0], pose[:, 1] - twin[:, 1]),
             "preset": self._preset.copy(),
-        }
+        })
 
-    @staticmethod
-    def _masked(info: dict, rows, diverged_rows=None) -> dict:
-        """Gymnasium's vector info: every key with its mask ``_key``; rows without the key hold zeros (None)."""
-        masks = {False: (rows, bool(rows.any()), bool(rows.all()))}
-        if diverged_rows is not None:
-            masks[True] = (diverged_rows, bool(diverged_rows.any()), bool(diverged_rows.all()))
+    @classmethod
+    def _info(cls, info: dict, rows, diverged_rows=None) -> dict:
+        """Gymnasium's vector info: every key with its mask ``_key`` (rows of one fresh block of masks);
+        rows without the key hold zeros (None); a key no sub-env has is absent, as in SyncVectorEnv.
+        ``diverged_rows``: the rows that have the key "diverged" (the others have ``rows``)."""
+        keys = list(info)
+        masks = np.empty((len(keys), len(rows)), bool)
+        masks[:] = rows
+        some, every = bool(rows.any()), bool(rows.all())
         out = {}
-        for key, values in info.items():
-            mask, some, every = masks[key == "diverged" and diverged_rows is not None]
-            if not some:  # no sub-env has the key (all of them reset): absent, as in SyncVectorEnv
+        for key, mask in zip(keys, masks):
+            values, present, full = info[key], some, every
+            if key == "diverged" and diverged_rows is not None:
+                mask[:] = diverged_rows
+                present, full = bool(diverged_rows.any()), bool(diverged_rows.all())
+            if not present:
                 continue
-            if not every:
+            if isinstance(values, dict):  # laid out as its own info: its fields' arrays and masks
+                values = cls._info({k: v for k, v in values.items() if not k.startswith("_")}, mask)
+            elif not full:
                 values = values.copy()
                 values[~mask] = None if values.dtype == object else 0
-            out[key], out["_" + key] = values, mask.copy()
+            out[key], out["_" + key] = values, mask
         return out
 
     def close_extras(self, **kwargs) -> None:

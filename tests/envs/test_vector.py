@@ -86,3 +86,26 @@ def test_disabled_autoreset_needs_a_masked_reset():
     with pytest.raises(MjoscError, match="reset_mask"):
         envs.step(np.zeros((2, 2)))  # sub-env 1 still waits for its reset
     envs.close()
+
+
+def test_a_masked_reset_matches_sync_with_dict_valued_infos():
+    # DiffDrive-v0 realistic: info["drive_limits"] is a dict, laid out per field with masks, also for a partial reset
+    kwargs = dict(preset="realistic", latency_periods=0, max_episode_steps=3)
+    batched = gym.make_vec("mjosc/DiffDrive-v0", num_envs=3, vectorization_mode="vector_entry_point",
+                           autoreset_mode=AutoresetMode.DISABLED, **kwargs)
+    synced = gym.make_vec("mjosc/DiffDrive-v0", num_envs=3, vectorization_mode="sync",
+                          vector_kwargs={"autoreset_mode": AutoresetMode.DISABLED}, **kwargs)
+    for envs in (batched, synced):
+        envs.reset(seed=5)
+    actions = np.random.default_rng(1).uniform(-1.0, 1.0, (3, 3, 2))
+    for step_actions in actions:
+        out_b, out_s = batched.step(step_actions), synced.step(step_actions)
+        _assert_same_info(out_b[4], out_s[4], "step")
+    mask = np.array([True, False, True])
+    obs_b, info_b = batched.reset(options={"reset_mask": mask})
+    obs_s, info_s = synced.reset(options={"reset_mask": mask})
+    np.testing.assert_allclose(obs_b[mask], obs_s[mask], rtol=0, atol=1e-6)
+    _assert_same_info(info_b, info_s, "masked reset")
+    assert info_b["drive_limits"]["_track"].tolist() == mask.tolist()
+    batched.close()
+    synced.close()

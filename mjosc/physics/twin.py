@@ -1,7 +1,8 @@
 """The kinematic twin: the ideal unicycle under the same feedback, and the per-interval prediction.
 
-The twin is simulated exactly: the Brockett closed form on each interval
-(:func:`mjosc.simulate`) and the exact map back to the pose.  The per-interval
+The twin is simulated exactly: in sampled mode the Brockett closed form on each
+interval (what :func:`mjosc.simulate` computes, evaluated at the record times
+only), in classical mode an ODE solve, and the exact map back to the pose.  The per-interval
 prediction starts each interval from MuJoCo's own measured state and applies the
 same held controls to the ideal model: its gap to the next measured state is
 the *interval prediction error*.
@@ -11,9 +12,11 @@ from __future__ import annotations
 
 import copy
 import functools
+import math
 
 import numpy as np
 
+from mjosc.theory.brockett import brockett_gains, brockett_propagate
 from mjosc.theory.feedback import OscillatingFeedback
 from mjosc.theory.lyapunov import scaled
 from mjosc.theory.simulation import simulate
@@ -49,12 +52,37 @@ def _checked_feedback(eps: float, gamma: float, mode: str, branch: str | None) -
 def twin_path(feedback: OscillatingFeedback, x0, t: np.ndarray, goal, dt: float):
     """The twin's Brockett states and world poses at the times t, from x0 (its values at t only)."""
     feedback.reset()
-    # classical: an ODE solve; 1e-8 is far below the millimetres compared here
-    tolerances = {} if feedback.mode == "sampled" else {"rtol": 1e-8, "atol": 1e-10}
-    trajectory = simulate(feedback.system, feedback, x0, max(t[-1], dt), mode=feedback.mode,
-                          points_per_interval=2, **tolerances)
-    states = trajectory.at(t)
+    t_final = max(t[-1], dt)
+    if feedback.mode == "sampled" and feedback.closed_form:
+        states = _sampled_twin(feedback, np.asarray(x0, float), t, t_final)
+    else:  # classical: an ODE solve; 1e-8 is far below the millimetres compared here
+        trajectory = simulate(feedback.system, feedback, x0, t_final, mode=feedback.mode, points_per_interval=2,
+                              rtol=1e-8, atol=1e-10)
+        states = trajectory.at(t)
     return states, brockett_to_pose(states, goal)
+
+
+def _sampled_twin(feedback: OscillatingFeedback, x0, t: np.ndarray, t_final: float) -> np.ndarray:
+    """The exact sampled-mode path at the (sorted) times t: what :func:`mjosc.simulate`'s exact method
+    gives there (the same intervals, gains and closed form), without its dense output grid.
+
+    Each interval's gains come from its start state; one :func:`brockett_propagate` call gives the
+    states at the interval's times and at its end, the next interval's start.  x0 (3,) or (B, 3).
+    """
+    eps = feedback.eps
+    count = max(1, math.ceil(t_final / eps - 1e-9))
+    interval = np.clip(np.floor(t / eps + 1e-12).astype(int), 0, count - 1)  # as Trajectory.at assigns them
+    bounds = np.searchsorted(interval, np.arange(count + 1))
+    x = x0 if x0.ndim == 2 else x0[None]
+    states = np.empty((len(x), len(t), 3))
+    for j in range(count):
+        a, b = bounds[j], bounds[j + 1]
+        start = eps * j
+        gains = brockett_gains(x, eps, branch=feedback.branch, V=feedback.V)
+        path = brockett_propagate(x, gains, eps, np.append(t[a:b] - start, min(eps, t_final - start)))
+        states[:, a:b] = path[:, :-1]
+        x = path[:, -1]
+    return states if x0.ndim == 2 else states[0]
 
 
 def held_flow(x, u1, u2, h):

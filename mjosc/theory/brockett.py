@@ -52,33 +52,35 @@ def brockett_gains(x, eps: float, *, gamma: float = 1.0, branch: str = "+", V: L
     return _closed_form_gains(x, grad, eps, branch)
 
 
-@np.errstate(over="ignore", invalid="ignore")
 def _closed_form_gains(x, grad, eps, branch) -> Gains:
     """The closed form on scaled quantities, so that large finite states neither overflow nor give NaN.
 
     With s = max(1, |x|_inf, |grad|_inf) the products are formed on x / s and
     grad / s: v and a scale by s, c and the residual by s^2.  Gains or a
     residual that still are not finite (|x| beyond about 1e150) raise GainsError.
+    (Array methods and shared terms: a sampled loop calls this once per interval.)
     """
-    scale = np.maximum(1.0, np.maximum(np.max(np.abs(x), axis=-1), np.max(np.abs(grad), axis=-1)))
-    xs, gs = x / scale[..., None], grad / scale[..., None]
-    v1, v2 = -gs[..., 0], -gs[..., 1]
-    # c / s^2; the gradient's third component scales like the state, hence one more 1/s
-    c = v1 * xs[..., 1] - v2 * xs[..., 0] + gs[..., 2] / scale
-    k = np.where(c < 0, -1, 1)
-    drive = 2 * np.pi * np.abs(c) / eps
-    root = np.sqrt(v1**2 + drive)
-    # v1 +/- root without cancellation: the root of small |a| is drive / (v1 -/+ root)
-    with np.errstate(divide="ignore"):
+    # one errstate for the block: a zero divisor is possible only in the cancellation-free roots
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        scale = np.maximum(1.0, np.maximum(np.abs(x).max(axis=-1), np.abs(grad).max(axis=-1)))
+        xs, gs = x / scale[..., None], grad / scale[..., None]
+        v1, v2 = -gs[..., 0], -gs[..., 1]
+        # c / s^2; the gradient's third component scales like the state, hence one more 1/s
+        cross, third = v1 * xs[..., 1] - v2 * xs[..., 0], gs[..., 2] / scale
+        c = cross + third
+        k = np.where(c < 0, -1, 1)
+        drive = 2 * np.pi * np.abs(c) / eps
+        root = np.sqrt(v1**2 + drive)
+        # v1 +/- root without cancellation: the root of small |a| is drive / (v1 -/+ root)
         plus = np.where(v1 >= 0, v1 + root, drive / (root - v1))
         minus = np.where(v1 <= 0, v1 - root, -drive / (root + v1))
-    a = np.where(c == 0, 0.0, pick_branch(plus, minus, branch))
-    # residual of the x3 row of eq. Sigma1 (the x1, x2 rows hold exactly), divided by s^2
-    row3 = v1 * xs[..., 1] - v2 * xs[..., 0] - eps / (2 * np.pi * k) * a * (a - 2 * v1) + gs[..., 2] / scale
-    v = np.stack([v1, v2], axis=-1) * scale[..., None]
-    a = a * scale
-    residual = np.abs(row3) * scale**2
-    if not (np.all(np.isfinite(v)) and np.all(np.isfinite(a)) and np.all(np.isfinite(residual))):
+        a = np.where(c == 0, 0.0, pick_branch(plus, minus, branch))
+        # residual of the x3 row of eq. Sigma1 (the x1, x2 rows hold exactly), divided by s^2
+        row3 = cross - eps / (2 * np.pi * k) * a * (a - 2 * v1) + third
+        v = -(gs[..., :2] * scale[..., None])  # (v1, v2) * s
+        a = a * scale
+        residual = np.abs(row3) * scale**2
+    if not (np.isfinite(v).all() and np.isfinite(a).all() and np.isfinite(residual).all()):
         raise GainsError(
             f"the gains of Sigma1 at x = {short_repr(x)}, eps = {eps:g} are not finite in float64 "
             f"(largest |x| component {float(np.max(np.abs(x))):.3g}); scale the state down "

@@ -223,3 +223,19 @@ def test_the_api_bounds_eps_before_any_step(eps, needle):
 
     with pytest.raises(MjoscError, match=needle):
         run_closed_loop("disk", start=(1.0, 1.0, 0.5), eps=eps, duration=1.0)
+
+
+def test_the_sampled_twin_is_simulate_at_the_record_times():
+    from mjosc.physics.twin import make_feedback, twin_path
+    from mjosc.theory.simulation import simulate
+    from mjosc.unicycle.coords import brockett_to_pose
+
+    feedback = make_feedback(0.4, 1.5, "sampled", None)
+    x0 = np.array([[0.5, -1.0, 0.8], [-2.0, 0.3, -0.1]])
+    t = np.arange(0, 1031) * 0.001  # intervals of 0.4 s, a last one of 0.23 s, times on the interval starts
+    states, poses = twin_path(feedback, x0, t, (0.0, 0.0, 0.0), 0.001)
+    expected = simulate(feedback.system, feedback, x0, t[-1], mode="sampled", points_per_interval=2).at(t)
+    np.testing.assert_allclose(states, expected, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(poses, brockett_to_pose(expected), rtol=0, atol=1e-12)
+    single, _ = twin_path(feedback, x0[1], t, (0.0, 0.0, 0.0), 0.001)
+    np.testing.assert_array_equal(single, states[1])

@@ -18,9 +18,12 @@ Prints, in one run:
   replaying the env's own commands (frame_skip physics steps per env step; target >= 80 %)
   and against ``vectorization_mode="sync"`` (must be faster).
 
-The machine may be shared: every rate is the median of ``--repeat`` runs, the runs compared
-with each other interleaved, and every ratio the median of the run-by-run (paired) ratios, which
-a load that drifts between rounds disturbs less than a ratio of medians; the load average is printed.
+The machine may be shared: every rate is the median of ``--repeat`` runs (3 x ``--repeat`` for
+the single robot's short runs), the runs compared with each other interleaved, and every ratio
+the median of the run-by-run (paired) ratios, which a load that drifts between rounds disturbs
+less than a ratio of medians; the load average is printed.  The single robot's ratios are also
+given on the thread's CPU clock (both sides run on one thread), which a load that preempts the
+process disturbs less than the wall clock.
 
     python scripts/bench_batch.py [--robot disk] [--preset ideal] [--duration 5] [--repeat 3] [--nthread 0]
 """
@@ -50,19 +53,28 @@ def _starts(n: int) -> np.ndarray:
     return np.stack([radius * np.cos(angle), radius * np.sin(angle), 0.5 - angle / 4], axis=1)
 
 
-def _timed(function) -> float:
-    t0 = time.perf_counter()
-    function()
-    return time.perf_counter() - t0
-
-
-def _median_runs(runs: dict, repeat: int) -> dict:
-    """Time every function of ``runs`` ``repeat`` times, interleaved: {name: [seconds, ...]}."""
+def _median_runs(runs: dict, repeat: int, clock=time.perf_counter) -> dict:
+    """Time every function of ``runs`` ``repeat`` times, interleaved: {name: [seconds, ...]} (``clock``'s)."""
     times: dict = {name: [] for name in runs}
     for _ in range(repeat):
         for name, function in runs.items():
-            times[name].append(_timed(function))
+            t0 = clock()
+            function()
+            times[name].append(clock() - t0)
     return times
+
+
+def _timed_both(runs: dict, repeat: int) -> tuple[dict, dict]:
+    """:func:`_median_runs` on the wall clock and on this thread's CPU clock, from the same runs."""
+    wall: dict = {name: [] for name in runs}
+    cpu: dict = {name: [] for name in runs}
+    for _ in range(repeat):
+        for name, function in runs.items():
+            w0, c0 = time.perf_counter(), time.thread_time()
+            function()
+            cpu[name].append(time.thread_time() - c0)
+            wall[name].append(time.perf_counter() - w0)
+    return wall, cpu
 
 
 def _ratio(numerator: list, denominator: list) -> float:
@@ -144,13 +156,15 @@ def single_table(robot, args) -> None:
     for stepping in ("period", "interval"):
         runs[stepping] = lambda stepping=stepping: run_closed_loop(robot, start=START, eps=args.eps,
                                                                    duration=args.duration, stepping=stepping)
-    times = _median_runs(runs, args.repeat)
+    # one run lasts a fraction of a second: 3 pairs per --repeat, so that a load spike moves the median less
+    times, cpu = _timed_both(runs, 3 * args.repeat)
     print(f"one robot, {steps} steps, bare mj_step {steps / statistics.median(times['replay']):.0f} steps/s "
-          f"replaying the loop's commands ({steps / statistics.median(times['held']):.0f} with the first held):")
+          f"replaying the loop's commands ({steps / statistics.median(times['held']):.0f} with the first held), "
+          f"median of {3 * args.repeat} paired runs:")
     for stepping, target in (("period", 1.5), ("interval", 1.15)):
         print(f"  run_closed_loop stepping={stepping}: {_ratio(times[stepping], times['replay']):.2f}x bare "
-              f"(<= {target}), {_ratio(times[stepping], times['held']):.2f}x bare with the first command held",
-              flush=True)
+              f"(<= {target}; CPU time {_ratio(cpu[stepping], cpu['replay']):.2f}x), "
+              f"{_ratio(times[stepping], times['held']):.2f}x bare with the first command held", flush=True)
 
 
 def memory(robot, args, n: int = 256) -> None:
@@ -176,13 +190,17 @@ def vector_env_table(args, n: int = 32, steps: int = 300) -> None:
     inner = vector.unwrapped
     bare, start_states, commands = Batch(inner.model, n, nthread=args.nthread), np.empty((n, inner.batch.nstate)), []
 
-    def run_vector():
+    def capture():  # the env's commands, once, outside the timings (the runs are deterministic)
         vector.reset(seed=0)
         start_states[:] = inner.batch.state
-        commands.clear()
         for action in actions:
             vector.step(action)
             commands.append(inner.batch.bind("ctrl").copy())
+
+    def run_vector():
+        vector.reset(seed=0)
+        for action in actions:
+            vector.step(action)
 
     def run_bare():
         bare.state[:] = start_states
@@ -197,7 +215,7 @@ def vector_env_table(args, n: int = 32, steps: int = 300) -> None:
         for action in actions:
             sync.step(action)
 
-    run_vector()  # the commands the first bare run replays
+    capture()
     times = _median_runs({"vector": run_vector, "bare": run_bare, "sync": run_sync}, args.repeat)
     rate = {name: n * steps / statistics.median(t) for name, t in times.items()}
     print(f"{env_id} x {n} ({inner.template.frame_skip} physics steps per env step), env steps/s: "

@@ -49,7 +49,44 @@ def brockett_gains(x, eps: float, *, gamma: float = 1.0, branch: str = "+", V: L
             raise MjoscError(f"gamma must be a positive finite number, got {gamma!r}")
         with np.errstate(over="ignore"):
             grad = gamma * x
+    if x.ndim == 1:
+        gains = _closed_form_gains_one(x, grad, eps, branch)
+        if gains is not None:
+            return gains
     return _closed_form_gains(x, grad, eps, branch)
+
+
+def _closed_form_gains_one(x, grad, eps, branch) -> Gains | None:
+    """:func:`_closed_form_gains` of one state on Python floats, bitwise the same numbers (the same
+    operations in the same order; ``**`` on a numpy scalar is C's pow, as on a float); a sampled loop calls it
+    once per interval,
+    where numpy's per-call cost on (3,) arrays is most of the time.  None when anything is not finite
+    (the array form then raises its GainsError)."""
+    x1, x2, x3 = x.tolist()
+    g1, g2, g3 = grad.tolist()
+    scale = max(1.0, max(abs(x1), abs(x2), abs(x3), abs(g1), abs(g2), abs(g3)))
+    if not math.isfinite(scale):
+        return None
+    xs1, xs2 = x1 / scale, x2 / scale
+    v1, v2 = -(g1 / scale), -(g2 / scale)
+    cross, third = v1 * xs2 - v2 * xs1, g3 / scale / scale
+    c = cross + third
+    k = -1 if c < 0 else 1
+    drive = 2 * math.pi * abs(c) / eps
+    root = math.sqrt(v1**2 + drive)
+    if c == 0:
+        a = 0.0
+    else:  # as pick_branch, on the cancellation-free roots
+        plus = v1 + root if v1 >= 0 else drive / (root - v1)
+        minus = v1 - root if v1 <= 0 else -drive / (root + v1)
+        a = plus if branch == "+" else minus if branch == "-" else (plus if abs(plus) <= abs(minus) else minus)
+    row3 = cross - eps / (2 * math.pi * k) * a * (a - 2 * v1) + third
+    if scale > 1e150:
+        return None  # scale**2 would overflow (Python raises where numpy gives inf)
+    v, a, residual = (-(g1 / scale * scale), -(g2 / scale * scale)), a * scale, abs(row3) * scale**2
+    if not math.isfinite(v[0] + v[1] + a + residual):
+        return None
+    return Gains(v=np.array(v), a=np.array([a]), k=np.array([k]), S=[(0, 1)], residual=residual, x=x, eps=eps)
 
 
 def _closed_form_gains(x, grad, eps, branch) -> Gains:

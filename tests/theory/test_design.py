@@ -211,3 +211,26 @@ def test_classical_gains_follow_one_root_and_solve_sigma1():
             assert np.abs(g.a - previous.a).max() < 0.05
         previous = g
         x = x * 0.99
+
+
+def test_one_state_gains_on_floats_are_bitwise_the_array_form():
+    # brockett_gains of one state runs the closed form on Python floats (a sampled loop's per-interval cost);
+    # it must give the array form's numbers bit for bit, near c = 0, v1 = 0 and up to |x| ~ 1e150
+    from mjosc.theory.brockett import _closed_form_gains
+
+    rng = np.random.default_rng(7)
+    states = np.concatenate([rng.normal(size=(400, 3)) * 10.0 ** rng.uniform(-8, 8, (400, 1)),
+                             rng.normal(size=(40, 3)) * 10.0 ** rng.uniform(140, 152, (40, 1)),
+                             [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 2.0, 0.0], [0.0, -3.0, 0.0]]])
+    for V in (None, lyapunov.scaled(1.7)):
+        for branch in ("+", "-", "min"):
+            for x in states:
+                one = brockett_gains(x, 0.5, branch=branch, V=V)
+                grad = x if V is None else np.asarray(V.gradient(x), float)
+                ref = _closed_form_gains(x, grad, 0.5, branch)
+                for field in ("v", "a", "k"):
+                    got, want = getattr(one, field), getattr(ref, field)
+                    assert got.shape == want.shape and got.dtype == want.dtype and np.array_equal(got, want)
+                assert one.residual == ref.residual and isinstance(one.residual, float)
+    with pytest.raises(GainsError):
+        brockett_gains((1e200, 1e200, 1e200), 0.5)  # the array form's error, from a state too large for floats

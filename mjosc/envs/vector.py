@@ -12,7 +12,10 @@ time limit of ``gymnasium.make``, Gymnasium's info layout (``info[key]`` with a
 mask ``info["_" + key]``) and its autoreset modes (``autoreset_mode``,
 default ``NEXT_STEP``: the step after an episode ends resets that sub-env, with
 reward 0 and its action ignored; ``DISABLED``: reset with
-``options={"reset_mask": mask}``).  Rendering is not offered (use single envs).
+``options={"reset_mask": mask}``).  DiffDrive-v0's command latency
+(``latency_periods``) is modelled as the single env does: each sub-env's last
+commands queued, at rest after a reset.  Rendering and pose sensing
+(``sensing``) are not offered (use the sync vector env).
 
 | argument | default | meaning |
 |---|---|---|
@@ -81,9 +84,9 @@ class RobotVectorEnv(gym.vector.VectorEnv):
             raise MjoscError("the batched vector env does not render; use vectorization_mode='sync' to render")
         # one checked single env holds the arguments, spaces, robot and start distribution
         self.template = self.env_class(**env_kwargs)
-        if getattr(self.template, "latency_periods", 0) or getattr(self.template.robot, "sensing", None) is not None:
-            raise MjoscError("the batched vector env applies each command at once and senses ground truth; "
-                             "pass latency_periods=0 and no sensing, or use vectorization_mode='sync'")
+        if getattr(self.template.robot, "sensing", None) is not None:
+            raise MjoscError("the batched vector env senses ground truth; pass no sensing, "
+                             "or use vectorization_mode='sync'")
         self.num_envs = int(num_envs)
         self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
         self.autoreset_mode = mode
@@ -113,6 +116,8 @@ class RobotVectorEnv(gym.vector.VectorEnv):
         self._action_scale = np.empty(n, object)
         self._action_scale[:] = [(self.template.v_max, self.template.w_max)] * n
         self._preset = np.full(n, self.template.preset, dtype=object)
+        # DiffDrive-v0's command latency: the (v, w) of the last latency_periods steps, oldest first
+        self._pending = np.zeros((getattr(self.template, "latency_periods", 0), n, 2))
 
     # -- resets ---------------------------------------------------------
     def _seed(self, ids, seed) -> None:
@@ -162,6 +167,7 @@ class RobotVectorEnv(gym.vector.VectorEnv):
         self._elapsed[ids] = 0
         self._held[ids] = 0.0
         self._autoreset[ids] = False
+        self._pending[:, ids] = 0.0  # at rest until the first command arrives
 
     def reset(self, *, seed=None, options: dict | None = None):
         options = dict(options or {})
@@ -212,6 +218,8 @@ class RobotVectorEnv(gym.vector.VectorEnv):
         stepping = self._all if every else ~resetting
         clipped = np.minimum(np.maximum(actions, -1.0), 1.0)  # np.clip's value, without its wrapper's cost
         commanded, wanted = actions * self._scale, clipped * self._scale
+        if len(self._pending):  # the command given latency_periods steps ago reaches the wheels now
+            wanted = self._delayed(wanted, stepping, every)
         v, w, robot_saturated = self.robot.clip(wanted[:, 0], wanted[:, 1])
         saturated = (clipped != actions).any(axis=1) | robot_saturated
         self._advance(v, w, stepping, every)
@@ -229,6 +237,15 @@ class RobotVectorEnv(gym.vector.VectorEnv):
         terminated, truncated = self._episode_ends(info, stepping, failed, every)
         self._autoreset = terminated | truncated
         return obs, reward, terminated, truncated, self._info(info, self._all, None if every else stepping)
+
+    def _delayed(self, wanted, stepping, every: bool) -> np.ndarray:
+        """Queue the stepping sub-envs' commands; return the ones due now (the oldest queued)."""
+        pending = self._pending
+        queued = np.concatenate([pending[1:], wanted[None]])
+        if not every:
+            queued[:, ~stepping] = pending[:, ~stepping]
+        self._pending = queued
+        return pending[0]
 
     def _advance(self, v, w, stepping, every: bool) -> None:
         """Integrate the stepping sub-envs' twins, command and step them; place the resetting ones anew."""

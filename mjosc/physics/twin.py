@@ -67,22 +67,22 @@ def _sampled_twin(feedback: OscillatingFeedback, x0, t: np.ndarray, t_final: flo
     gives there (the same intervals, gains and closed form), without its dense output grid.
 
     Each interval's gains come from its start state; one :func:`brockett_propagate` call gives the
-    states at the interval's times and at its end, the next interval's start.  x0 (3,) or (B, 3).
+    states at the interval's times and at its end, the next interval's start.  x0 (3,) or (B, 3)
+    (one state and a batch of one agree to rounding: numpy squares a scalar and an array differently).
     """
     eps = feedback.eps
     count = max(1, math.ceil(t_final / eps - 1e-9))
     interval = np.clip(np.floor(t / eps + 1e-12).astype(int), 0, count - 1)  # as Trajectory.at assigns them
     bounds = np.searchsorted(interval, np.arange(count + 1))
-    x = x0 if x0.ndim == 2 else x0[None]
-    states = np.empty((len(x), len(t), 3))
+    x, states = x0, np.empty(x0.shape[:-1] + (len(t), 3))
     for j in range(count):
         a, b = bounds[j], bounds[j + 1]
         start = eps * j
-        gains = brockett_gains(x, eps, branch=feedback.branch, V=feedback.V)
+        gains = brockett_gains(x, eps, branch=feedback.branch, V=feedback.V)  # one state: on floats
         path = brockett_propagate(x, gains, eps, np.append(t[a:b] - start, min(eps, t_final - start)))
-        states[:, a:b] = path[:, :-1]
-        x = path[:, -1]
-    return states if x0.ndim == 2 else states[0]
+        states[..., a:b, :] = path[..., :-1, :]
+        x = path[..., -1, :]
+    return states
 
 
 def held_flow(x, u1, u2, h):

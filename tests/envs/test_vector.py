@@ -60,6 +60,13 @@ def test_diffdrive_matches_sync_across_truncations():
     assert ends >= 6  # each of the 3 sub-envs truncated twice
 
 
+@pytest.mark.parametrize("latency", [1, 3])
+def test_diffdrive_with_command_latency_matches_sync(latency):
+    # the realistic preset's latency (1 step) and a longer one: queued commands, at rest after each reset
+    ends = _compare("mjosc/DiffDrive-v0", 16, preset="realistic", latency_periods=latency, max_episode_steps=5)
+    assert ends >= 6
+
+
 def test_spaces_are_batched_and_bad_input_is_refused():
     envs = gym.make_vec("mjosc/RollingDisk-v0", num_envs=4, vectorization_mode="vector_entry_point")
     assert envs.observation_space.shape == (4, 8) and envs.action_space.shape == (4, 2)

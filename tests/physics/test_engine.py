@@ -238,4 +238,4 @@ def test_the_sampled_twin_is_simulate_at_the_record_times():
     np.testing.assert_allclose(states, expected, rtol=0, atol=1e-12)
     np.testing.assert_allclose(poses, brockett_to_pose(expected), rtol=0, atol=1e-12)
     single, _ = twin_path(feedback, x0[1], t, (0.0, 0.0, 0.0), 0.001)
-    np.testing.assert_array_equal(single, states[1])
+    np.testing.assert_allclose(single, states[1], rtol=0, atol=1e-12)

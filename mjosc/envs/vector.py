@@ -304,26 +304,30 @@ class RobotVectorEnv(gym.vector.VectorEnv):
     def _observe(self, pose, v, w, v_cmd, w_cmd, saturated, failed):
         """Observations (N, 8) float32 and the info arrays of every sub-env (RobotEnv's keys), each fresh."""
         env, n = self.template, self.num_envs
-        frame, cos, sin = self._goal_frame(pose)
-        xg, yg, thg = frame[:, 0], frame[:, 1], frame[:, 2]
-        brockett = self._brockett(frame, cos, sin)
-        position, heading, pose_error = self._errors(frame)
+        # the poses and the twins' poses (rows n:) through the goal frame, Brockett map and errors at once
+        frames, cos, sin = self._goal_frame(np.concatenate([pose, self._twin]))
+        brocketts = self._brockett(frames, cos, sin)
+        positions, headings, pose_errors = self._errors(frames)
+        frame, brockett, position, heading = frames[:n], brocketts[:n], positions[:n], headings[:n]
+        xg, yg = frame[:, 0], frame[:, 1]
         time = self._steps * env.dt
         ratio = time / env.eps  # the phase from the step count, as RobotEnv.phase
         obs = np.empty((n, 8), np.float32)
-        obs[:, 0], obs[:, 1], obs[:, 2], obs[:, 3] = xg, yg, cos, sin
+        obs[:, 0], obs[:, 1], obs[:, 2], obs[:, 3] = xg, yg, cos[:n], sin[:n]
         obs[:, 4:7] = brockett
         obs[:, 7] = np.minimum(np.maximum(ratio - np.floor(ratio + 1e-9), 0.0), _NEXT_TO_ONE)
         x1, x2, x3 = brockett[:, 0], brockett[:, 1], brockett[:, 2]
         info = {
             "time": time, "dt": np.full(n, env.dt), "eps": np.full(n, env.eps),
             "action_scale": self._action_scale.copy(), "pose": pose.copy(), "pose_goal": frame,
-            "brockett": brockett, "position_error": position, "heading_error": heading, "pose_error": pose_error,
+            "brockett": brockett, "position_error": position, "heading_error": heading,
+            "pose_error": pose_errors[:n],
             "V": 0.5 * env.gamma * (x1 * x1 + x2 * x2 + x3 * x3), "v": v, "w": w, "v_command": v_cmd,
             "w_command": w_cmd, "saturated": saturated,
             "in_tolerance": (position <= env.tol_position) & (heading <= env.tol_heading),
         }
         self._physics_info(pose, info)
+        info["twin_brockett"], info["twin_pose_error"] = brocketts[n:], pose_errors[n:]
         if hasattr(env, "drive_limits"):  # DiffDrive-v0's limits and latency, the same for every sub-env
             # a dict value is laid out as Gymnasium's sync env does: one array and one mask per key
             limits = env.drive_limits
@@ -336,19 +340,19 @@ class RobotVectorEnv(gym.vector.VectorEnv):
         return obs, info
 
     def _goal_frame(self, pose):
-        """Goal-frame poses (N, 3) (coords.goal_frame_components) and the cos, sin of their headings (N,)."""
+        """Goal-frame poses (M, 3) of world poses (M, 3) (coords.goal_frame_components), cos, sin of headings."""
         (gx, gy, gth), (cos_goal, sin_goal) = self.template._goal, self._goal_cos_sin
         dx, dy = pose[:, 0] - gx, pose[:, 1] - gy
-        frame = np.empty((self.num_envs, 3))
+        frame = np.empty(pose.shape)
         frame[:, 0], frame[:, 1] = cos_goal * dx + sin_goal * dy, cos_goal * dy - sin_goal * dx
         np.subtract(pose[:, 2], gth, out=frame[:, 2])
         return frame, np.cos(frame[:, 2]), np.sin(frame[:, 2])
 
     def _brockett(self, frame, cos, sin) -> np.ndarray:
-        """Brockett states (N, 3) of goal-frame poses (coords.brockett_components), cos and sin of their headings."""
+        """Brockett states (M, 3) of goal-frame poses (coords.brockett_components), given cos, sin of headings."""
         x, y, th = frame[:, 0], frame[:, 1], frame[:, 2]
         along, across = x * cos + y * sin, x * sin - y * cos
-        out = np.empty((self.num_envs, 3))
+        out = np.empty(frame.shape)
         out[:, 0], out[:, 1], out[:, 2] = th, along, 2.0 * across - th * along
         return out
 
@@ -364,12 +368,9 @@ class RobotVectorEnv(gym.vector.VectorEnv):
         if np.ndim(longitudinal) > 1:  # per wheel: the largest (signed), as Robot.slip
             longitudinal = longitudinal[np.arange(len(longitudinal)), np.argmax(np.abs(longitudinal), axis=1)]
         twin = self._twin
-        frame, cos, sin = self._goal_frame(twin)
         info.update({
             "lateral_slip": np.array(lateral, float), "longitudinal_slip": np.array(longitudinal, float),
-            "twin_pose": twin.copy(), "twin_brockett": self._brockett(frame, cos, sin),
-            "twin_pose_error": self._errors(frame)[2],
-            "twin_deviation": np.hypot(pose[:, 0] - twin[:, 0], pose[:, 1] - twin[:, 1]),
+            "twin_pose": twin.copy(), "twin_deviation": np.hypot(pose[:, 0] - twin[:, 0], pose[:, 1] - twin[:, 1]),
             "preset": self._preset.copy(),
         })
 

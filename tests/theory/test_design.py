@@ -219,9 +219,9 @@ def test_one_state_gains_on_floats_are_bitwise_the_array_form():
     from mjosc.theory.brockett import _closed_form_gains
 
     rng = np.random.default_rng(7)
+    special = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 2.0, 0.0], [0.0, -3.0, 0.0]]
     states = np.concatenate([rng.normal(size=(400, 3)) * 10.0 ** rng.uniform(-8, 8, (400, 1)),
-                             rng.normal(size=(40, 3)) * 10.0 ** rng.uniform(140, 152, (40, 1)),
-                             [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 2.0, 0.0], [0.0, -3.0, 0.0]]])
+                             rng.normal(size=(40, 3)) * 10.0 ** rng.uniform(140, 152, (40, 1)), special])
     for V in (None, lyapunov.scaled(1.7)):
         for branch in ("+", "-", "min"):
             for x in states:

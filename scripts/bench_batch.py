@@ -22,8 +22,9 @@ The machine may be shared: every rate is the median of ``--repeat`` runs (3 x ``
 the single robot's short runs), the runs compared with each other interleaved, and every ratio
 the median of the run-by-run (paired) ratios, which a load that drifts between rounds disturbs
 less than a ratio of medians; the load average is printed.  The single robot's ratios are also
-given on the thread's CPU clock (both sides run on one thread), which a load that preempts the
-process disturbs less than the wall clock.
+given on the thread's CPU clock (both sides run on one thread), the vector env's on the process's
+(the batch's threads included): a load that preempts the process disturbs them less than the wall
+clock, which also counts the batch's threads waiting for a CPU each time they are woken.
 
     python scripts/bench_batch.py [--robot disk] [--preset ideal] [--duration 5] [--repeat 3] [--nthread 0]
 """
@@ -64,15 +65,16 @@ def _median_runs(runs: dict, repeat: int, clock=time.perf_counter) -> dict:
     return times
 
 
-def _timed_both(runs: dict, repeat: int) -> tuple[dict, dict]:
-    """:func:`_median_runs` on the wall clock and on this thread's CPU clock, from the same runs."""
+def _timed_both(runs: dict, repeat: int, cpu_clock=time.thread_time) -> tuple[dict, dict]:
+    """:func:`_median_runs` on the wall clock and on a CPU clock (this thread's, or the process's
+    with ``time.process_time``: all threads), from the same runs."""
     wall: dict = {name: [] for name in runs}
     cpu: dict = {name: [] for name in runs}
     for _ in range(repeat):
         for name, function in runs.items():
-            w0, c0 = time.perf_counter(), time.thread_time()
+            w0, c0 = time.perf_counter(), cpu_clock()
             function()
-            cpu[name].append(time.thread_time() - c0)
+            cpu[name].append(cpu_clock() - c0)
             wall[name].append(time.perf_counter() - w0)
     return wall, cpu
 
@@ -216,11 +218,14 @@ def vector_env_table(args, n: int = 32, steps: int = 300) -> None:
             sync.step(action)
 
     capture()
-    times = _median_runs({"vector": run_vector, "bare": run_bare, "sync": run_sync}, args.repeat)
+    # CPU: the process's time, the batch's threads included (the work, without the waits for a CPU)
+    times, cpu = _timed_both({"vector": run_vector, "bare": run_bare, "sync": run_sync}, args.repeat,
+                             cpu_clock=time.process_time)
     rate = {name: n * steps / statistics.median(t) for name, t in times.items()}
     print(f"{env_id} x {n} ({inner.template.frame_skip} physics steps per env step), env steps/s: "
           f"batched {rate['vector']:.0f}, bare Batch {rate['bare']:.0f} "
-          f"({1 / _ratio(times['vector'], times['bare']):.0%} of bare paired, >= 80 %), "
+          f"({1 / _ratio(times['vector'], times['bare']):.0%} of bare paired, >= 80 %; "
+          f"CPU time {1 / _ratio(cpu['vector'], cpu['bare']):.0%}), "
           f"sync {rate['sync']:.0f} (batched {_ratio(times['sync'], times['vector']):.1f}x faster)", flush=True)
     vector.close()
     sync.close()

@@ -49,36 +49,75 @@ def brockett_gains(x, eps: float, *, gamma: float = 1.0, branch: str = "+", V: L
             raise MjoscError(f"gamma must be a positive finite number, got {gamma!r}")
         with np.errstate(over="ignore"):
             grad = gamma * x
+    if x.ndim == 1:
+        gains = _closed_form_gains_one(x, grad, eps, branch)
+        if gains is not None:
+            return gains
     return _closed_form_gains(x, grad, eps, branch)
 
 
-@np.errstate(over="ignore", invalid="ignore")
+def _closed_form_gains_one(x, grad, eps, branch) -> Gains | None:
+    """:func:`_closed_form_gains` of one state on Python floats, bitwise the same numbers (the same
+    operations in the same order; ``**`` on a numpy scalar is C's pow, as on a float); a sampled loop calls it
+    once per interval,
+    where numpy's per-call cost on (3,) arrays is most of the time.  None when anything is not finite
+    (the array form then raises its GainsError)."""
+    x1, x2, x3 = x.tolist()
+    g1, g2, g3 = grad.tolist()
+    scale = max(1.0, max(abs(x1), abs(x2), abs(x3), abs(g1), abs(g2), abs(g3)))
+    if not math.isfinite(scale):
+        return None
+    xs1, xs2 = x1 / scale, x2 / scale
+    v1, v2 = -(g1 / scale), -(g2 / scale)
+    cross, third = v1 * xs2 - v2 * xs1, g3 / scale / scale
+    c = cross + third
+    k = -1 if c < 0 else 1
+    drive = 2 * math.pi * abs(c) / eps
+    root = math.sqrt(v1**2 + drive)
+    if c == 0:
+        a = 0.0
+    else:  # as pick_branch, on the cancellation-free roots
+        plus = v1 + root if v1 >= 0 else drive / (root - v1)
+        minus = v1 - root if v1 <= 0 else -drive / (root + v1)
+        a = plus if branch == "+" else minus if branch == "-" else (plus if abs(plus) <= abs(minus) else minus)
+    row3 = cross - eps / (2 * math.pi * k) * a * (a - 2 * v1) + third
+    if scale > 1e150:
+        return None  # scale**2 would overflow (Python raises where numpy gives inf)
+    v, a, residual = (-(g1 / scale * scale), -(g2 / scale * scale)), a * scale, abs(row3) * scale**2
+    if not math.isfinite(v[0] + v[1] + a + residual):
+        return None
+    return Gains(v=np.array(v), a=np.array([a]), k=np.array([k]), S=[(0, 1)], residual=residual, x=x, eps=eps)
+
+
 def _closed_form_gains(x, grad, eps, branch) -> Gains:
     """The closed form on scaled quantities, so that large finite states neither overflow nor give NaN.
 
     With s = max(1, |x|_inf, |grad|_inf) the products are formed on x / s and
     grad / s: v and a scale by s, c and the residual by s^2.  Gains or a
     residual that still are not finite (|x| beyond about 1e150) raise GainsError.
+    (Array methods and shared terms: a sampled loop calls this once per interval.)
     """
-    scale = np.maximum(1.0, np.maximum(np.max(np.abs(x), axis=-1), np.max(np.abs(grad), axis=-1)))
-    xs, gs = x / scale[..., None], grad / scale[..., None]
-    v1, v2 = -gs[..., 0], -gs[..., 1]
-    # c / s^2; the gradient's third component scales like the state, hence one more 1/s
-    c = v1 * xs[..., 1] - v2 * xs[..., 0] + gs[..., 2] / scale
-    k = np.where(c < 0, -1, 1)
-    drive = 2 * np.pi * np.abs(c) / eps
-    root = np.sqrt(v1**2 + drive)
-    # v1 +/- root without cancellation: the root of small |a| is drive / (v1 -/+ root)
-    with np.errstate(divide="ignore"):
+    # one errstate for the block: a zero divisor is possible only in the cancellation-free roots
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        scale = np.maximum(1.0, np.maximum(np.abs(x).max(axis=-1), np.abs(grad).max(axis=-1)))
+        xs, gs = x / scale[..., None], grad / scale[..., None]
+        v1, v2 = -gs[..., 0], -gs[..., 1]
+        # c / s^2; the gradient's third component scales like the state, hence one more 1/s
+        cross, third = v1 * xs[..., 1] - v2 * xs[..., 0], gs[..., 2] / scale
+        c = cross + third
+        k = np.where(c < 0, -1, 1)
+        drive = 2 * np.pi * np.abs(c) / eps
+        root = np.sqrt(v1**2 + drive)
+        # v1 +/- root without cancellation: the root of small |a| is drive / (v1 -/+ root)
         plus = np.where(v1 >= 0, v1 + root, drive / (root - v1))
         minus = np.where(v1 <= 0, v1 - root, -drive / (root + v1))
-    a = np.where(c == 0, 0.0, pick_branch(plus, minus, branch))
-    # residual of the x3 row of eq. Sigma1 (the x1, x2 rows hold exactly), divided by s^2
-    row3 = v1 * xs[..., 1] - v2 * xs[..., 0] - eps / (2 * np.pi * k) * a * (a - 2 * v1) + gs[..., 2] / scale
-    v = np.stack([v1, v2], axis=-1) * scale[..., None]
-    a = a * scale
-    residual = np.abs(row3) * scale**2
-    if not (np.all(np.isfinite(v)) and np.all(np.isfinite(a)) and np.all(np.isfinite(residual))):
+        a = np.where(c == 0, 0.0, pick_branch(plus, minus, branch))
+        # residual of the x3 row of eq. Sigma1 (the x1, x2 rows hold exactly), divided by s^2
+        row3 = cross - eps / (2 * np.pi * k) * a * (a - 2 * v1) + third
+        v = -(gs[..., :2] * scale[..., None])  # (v1, v2) * s
+        a = a * scale
+        residual = np.abs(row3) * scale**2
+    if not (np.isfinite(v).all() and np.isfinite(a).all() and np.isfinite(residual).all()):
         raise GainsError(
             f"the gains of Sigma1 at x = {short_repr(x)}, eps = {eps:g} are not finite in float64 "
             f"(largest |x| component {float(np.max(np.abs(x))):.3g}); scale the state down "

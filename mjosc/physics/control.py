@@ -17,7 +17,7 @@ from typing import Callable
 
 import numpy as np
 
-from mjosc.theory.brockett import brockett_gains
+from mjosc.theory.brockett import brockett_gains_unchecked
 from mjosc.theory.feedback import control_from_gains
 from mjosc.unicycle.coords import continue_heading, goal_frame_parts, yaw_from_quaternion
 
@@ -114,7 +114,7 @@ def write_ctrl(ctrl, v_applied, w_applied, k: Kernel) -> None:
 def sampled_controls(feedback, x, t_mid):
     """Brockett inputs at the segments' midpoint offsets t_mid (T,) under the gains frozen at x:
     x (3,) -> (u1 (T,), u2 (T,)); x (B, 3) -> (u1 (B, T), u2 (B, T))."""
-    gains = brockett_gains(x, feedback.eps, branch=feedback.branch, V=feedback.V)
+    gains = brockett_gains_unchecked(x, feedback.eps, feedback.branch, feedback.V)
     u = control_from_gains(t_mid, gains, feedback.eps, 2)
     return u[..., 0], u[..., 1]
 
@@ -123,7 +123,7 @@ def classical_controls(feedback, heading, along, across, t_mid):
     """Brockett inputs at offset t_mid with the gains re-evaluated at the measured state
     (floats -> floats, (B,) arrays -> (B,) arrays)."""
     x = np.stack(np.broadcast_arrays(*brockett_state(heading, along, across)), axis=-1)
-    gains = brockett_gains(x, feedback.eps, branch=feedback.branch, V=feedback.V)
+    gains = brockett_gains_unchecked(x, feedback.eps, feedback.branch, feedback.V)
     u = control_from_gains(t_mid, gains, feedback.eps, 2)
     if u.ndim == 1:
         return float(u[0]), float(u[1])

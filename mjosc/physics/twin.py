@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from mjosc.theory.brockett import brockett_gains, brockett_propagate
+from mjosc.theory.brockett import brockett_gains_unchecked, brockett_propagate
 from mjosc.theory.feedback import OscillatingFeedback
 from mjosc.theory.lyapunov import scaled
 from mjosc.theory.simulation import simulate_unchecked
@@ -78,7 +78,7 @@ def _sampled_twin(feedback: OscillatingFeedback, x0, t: np.ndarray, t_final: flo
     for j in range(count):
         a, b = bounds[j], bounds[j + 1]
         start = eps * j
-        gains = brockett_gains(x, eps, branch=feedback.branch, V=feedback.V)  # one state: on floats
+        gains = brockett_gains_unchecked(x, eps, feedback.branch, feedback.V)  # one state: on floats
         path = brockett_propagate(x, gains, eps, np.append(t[a:b] - start, min(eps, t_final - start)))
         states[..., a:b, :] = path[..., :-1, :]
         x = path[..., -1, :]

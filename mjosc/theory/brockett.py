@@ -40,13 +40,21 @@ def brockett_gains(x, eps: float, *, gamma: float = 1.0, branch: str = "+", V: L
         raise MjoscError(f"Brockett states have shape (3,) or (B, 3), got {x.shape}")
     if not np.all(np.isfinite(x)):
         raise MjoscError(f"x must be finite, got {short_repr(x)}")
+    if V is None:
+        gamma = float(gamma)
+        if not math.isfinite(gamma) or gamma <= 0:
+            raise MjoscError(f"gamma must be a positive finite number, got {gamma!r}", parameters=("gamma",))
+    return brockett_gains_unchecked(x, eps, branch, V, gamma)
+
+
+def brockett_gains_unchecked(x: np.ndarray, eps: float, branch: str, V: LyapunovFunction | None,
+                             gamma: float = 1.0) -> Gains:
+    """:func:`brockett_gains` of inputs already checked (x a finite float array (3,) or (B, 3), eps > 0,
+    a known branch): for loops that checked them once (a MuJoCo run's control periods, the twin)."""
     if V is not None:
         with np.errstate(over="ignore", invalid="ignore"):
             grad = np.asarray(V.gradient(x), float)
     else:
-        gamma = float(gamma)
-        if not math.isfinite(gamma) or gamma <= 0:
-            raise MjoscError(f"gamma must be a positive finite number, got {gamma!r}")
         with np.errstate(over="ignore"):
             grad = gamma * x
     if x.ndim == 1:

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from mjosc.theory.brockett import brockett_gains, brockett_path, brockett_propagate
+from mjosc.theory.brockett import brockett_gains_unchecked, brockett_path, brockett_propagate
 from mjosc.theory.design import Gains
 from mjosc.checks import bounded_count, choice, positive_number, short_repr, whole_number
 from mjosc.errors import MjoscError
@@ -251,7 +251,7 @@ def _simulate_exact_brockett(feedback, x0, t_final, points_per_interval):
     full = np.linspace(0.0, eps, points_per_interval)
     unit_cos, unit_sin = np.cos(2 * np.pi * full / eps), np.sin(2 * np.pi * full / eps)
     for j, (t0, length) in enumerate(zip(starts, lengths)):
-        gains = brockett_gains(x, eps, branch=feedback.branch, V=feedback.V)
+        gains = brockett_gains_unchecked(x, eps, feedback.branch, feedback.V)
         v, a, k = gains.v, gains.a, gains.k.astype(float)
         w = 2 * np.pi * k / eps
         if length == eps:

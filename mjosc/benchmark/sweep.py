@@ -351,10 +351,11 @@ def _total_mass(model) -> float:
 def _physics_robot(robot: str, preset: str, friction: float, mass: float, chassis):
     """The robot with these physics parameters, built once per process.
 
-    The robot classes have no friction or mass option, so they are set on the
-    model here: ``geom_friction[:, 0]`` of the wheel contacts, and every body's
-    mass and inertia scaled so that the total is ``mass`` (then
-    ``mj_setConst``).  At the preset's own values the model is untouched.
+    Set on the model here: ``geom_friction[:, 0]`` of the wheel contacts and the
+    tangential friction of an explicit contact pair (the disk's tyre-floor pair, which
+    MuJoCo uses instead of the geoms'), and every body's mass and inertia scaled so
+    that the total is ``mass`` (then ``mj_setConst``).  At the preset's own values
+    the model is untouched.
     """
     key = (robot, preset, chassis, friction, mass)
     if key not in _ROBOTS:
@@ -368,6 +369,7 @@ def _physics_robot(robot: str, preset: str, friction: float, mass: float, chassi
         model = made.model
         for name in _CONTACT_GEOMS[robot]:
             model.geom_friction[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name), 0] = friction
+        model.pair_friction[:, :2] = friction  # no rows without pairs
         scale = mass / _total_mass(model)
         if scale != 1.0:
             model.body_mass[1:] *= scale

@@ -192,3 +192,15 @@ def test_ray_executor_gives_the_same_rows(tmp_path):
     assert main(["sweep", *args, "--out", str(tmp_path / "local")]) == 0
     assert main(["sweep", *args, "--executor", "ray", "--out", str(tmp_path / "ray")]) == 0
     assert (tmp_path / "ray" / "results.csv").read_bytes() == (tmp_path / "local" / "results.csv").read_bytes()
+
+
+def test_swept_friction_reaches_the_disks_tyre_floor_pair():
+    """--friction sets the disk's contact pair (MuJoCo takes a pair's friction, not the geoms'),
+    and a lower friction changes the run."""
+    from mjosc.physics.closed_loop import run_closed_loop
+
+    low = sweep._physics_robot("disk", "realistic", 0.3, 1.05, None)
+    assert np.all(low.model.pair_friction[:, :2] == 0.3)
+    runs = [run_closed_loop(sweep._physics_robot("disk", "realistic", mu, 1.05, None), start=(1.0, 1.0, 0.5),
+                            eps=0.5, duration=1.0, limits="clip") for mu in (0.3, 1.0)]
+    assert runs[0].metrics["lateral_slip_rms"] > 1.2 * runs[1].metrics["lateral_slip_rms"]

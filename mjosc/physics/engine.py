@@ -112,13 +112,14 @@ def run_periods(robot, model, data, spec: RunSpec, k: Kernel, *, progress=None) 
     """One robot, its command re-evaluated from the sensors every control period (``progress``: a tqdm bar)."""
     plan, feedback, gth = spec.plan, spec.feedback, k.goal_heading
     sensordata, qpos, ctrl, numbers = data.sensordata, data.qpos, data.ctrl, data.warning.number
+    counters = memoryview(numbers)  # the same live counters, read as ints (a third of numpy's per-read cost)
     starts, lengths, t_mid, record = (a.tolist() for a in (plan.start, plan.length, plan.t_mid, plan.record))
     first = plan.interval_first.tolist()
     sampled = feedback.mode == "sampled"
     log_rows, slip_rows, records, interval_x = [], [], [], []
     heading, failed, j, next_interval = spec.heading0, None, -1, 0
     for s in range(len(starts)):
-        if diverged_one(numbers):
+        if diverged_one(counters):
             failed = s
             break
         row = sensordata.tolist()  # one conversion; list indexing is cheap
@@ -144,7 +145,7 @@ def run_periods(robot, model, data, spec: RunSpec, k: Kernel, *, progress=None) 
         slip_rows.append(row)
         log_rows.append((u1, u2, v, va, wa))
         advance(model, data, lengths[s])
-    if failed is None and diverged_one(numbers):
+    if failed is None and diverged_one(counters):
         failed = len(starts)
     final = _final(sensordata.tolist(), heading, records[-1][2], failed is not None, k)
     if failed is None:

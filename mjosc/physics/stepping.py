@@ -67,7 +67,8 @@ def diverged(numbers):
 
 def diverged_one(numbers) -> bool:
     """:func:`diverged` of one simulation's (mjNWARNING,) counters on three element reads
-    (a third of the cost of the general form: the check of every control period)."""
+    (a third of the cost of the general form: the check of every control period; a
+    ``memoryview`` of ``data.warning.number`` reads them as Python ints, cheaper again)."""
     return numbers[_POSITION] + numbers[_VELOCITY] + numbers[_ACCELERATION] > 0
 
 

@@ -109,6 +109,10 @@ def sampled_controls(feedback, x, t_mid):
     """Brockett inputs at the segments' midpoint offsets t_mid (T,) under the gains frozen at x:
     x (3,) -> (u1 (T,), u2 (T,)); x (B, 3) -> (u1 (B, T), u2 (B, T))."""
     gains = brockett_gains(x, feedback.eps, branch=feedback.branch, V=feedback.V)
+    if gains.v.ndim == 1:  # one state: eq. S1's one pair (u1, u2) = v + a (cos, sin), as control_from_gains
+        (v1, v2), a = gains.v.tolist(), float(gains.a[0])  # forms it, without its general broadcasting
+        phase = 2 * np.pi * float(gains.k[0]) * t_mid / feedback.eps
+        return v1 + a * np.cos(phase), v2 + a * np.sin(phase)
     u = control_from_gains(t_mid, gains, feedback.eps, 2)
     return u[..., 0], u[..., 1]
 

@@ -198,6 +198,8 @@ class _IntervalRun:
         self.controls = np.empty((5, n_segments))  # u1, u2, v (commanded), v and w applied
         self.rows, self.heading = np.empty((n_segments, model.nsensordata)), np.empty(n_segments)
         self.qpos, self.ctrl = np.empty((n_segments, model.nq)), np.empty((len(k.ctrl_rows), n_segments))
+        plan = spec.plan  # each segment's first step from its interval's start: its row in the rollout's sensors
+        self.offsets = plan.start - plan.start[plan.interval_first[plan.interval]]
 
     def interval(self, roller, a: int, b: int, heading: float, controls) -> float:
         """Step segments a..b open loop from the current state; returns the heading at the last segment start."""
@@ -212,7 +214,7 @@ class _IntervalRun:
         self.qpos[a] = data.qpos
         roller.rollout([model], [data], self.state0, np.repeat(self.ctrl[:, a:b].T, lengths, axis=0)[None],
                        nstep=nstep, state=states, sensordata=sensors, skip_checks=True)
-        offsets = plan.start[a:b] - plan.start[a]  # sensordata row i: the state after i steps
+        offsets = self.offsets[a:b]  # sensordata row i: the state after i steps
         rows = self.rows[a:b]
         np.take(sensors[0], offsets, axis=0, out=rows)
         self.qpos[a + 1:b] = states[0, offsets[1:] - 1, 1:1 + model.nq]  # state row i: after i + 1 steps
@@ -222,7 +224,7 @@ class _IntervalRun:
         end = states[0, -1]
         mujoco.mj_setState(model, data, end, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         mujoco.mj_forward(model, data)
-        self.end_finite = bool(np.all(np.isfinite(end)))
+        self.end_finite = bool(np.isfinite(end).all())
         return float(headings[-1])
 
     def segments_before_reset(self, a: int, b: int) -> int:
@@ -234,7 +236,7 @@ class _IntervalRun:
         first step leaves the clock as it was and keeps the interval (as does a non-finite state).
         """
         plan = self.spec.plan
-        offsets = plan.start[a:b] - plan.start[a]
+        offsets = self.offsets[a:b]
         clock = np.concatenate([self.state0[:, 0], self.states[0, :offsets[-1] + plan.length[b - 1], 0]])
         restarted = np.flatnonzero(~(np.diff(clock) > 0))
         if not len(restarted):

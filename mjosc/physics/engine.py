@@ -112,6 +112,7 @@ def run_periods(robot, model, data, spec: RunSpec, k: Kernel, *, progress=None) 
     """One robot, its command re-evaluated from the sensors every control period (``progress``: a tqdm bar)."""
     plan, feedback, gth = spec.plan, spec.feedback, k.goal_heading
     sensordata, qpos, ctrl, numbers = data.sensordata, data.qpos, data.ctrl, data.warning.number
+    counters = memoryview(numbers)  # the same live counters, read as ints (a third of numpy's per-read cost)
     starts, lengths, t_mid, record = (a.tolist() for a in (plan.start, plan.length, plan.t_mid, plan.record))
     leads = (robot.speed_lead * spec.timing.dt * plan.length).tolist()
     first = plan.interval_first.tolist()
@@ -119,7 +120,7 @@ def run_periods(robot, model, data, spec: RunSpec, k: Kernel, *, progress=None) 
     log_rows, slip_rows, records, interval_x = [], [], [], []
     heading, failed, j, next_interval = spec.heading0, None, -1, 0
     for s in range(len(starts)):
-        if diverged_one(numbers):
+        if diverged_one(counters):
             failed = s
             break
         row = sensordata.tolist()  # one conversion; list indexing is cheap
@@ -145,7 +146,7 @@ def run_periods(robot, model, data, spec: RunSpec, k: Kernel, *, progress=None) 
         slip_rows.append(row)
         log_rows.append((u1, u2, v, va, wa))
         advance(model, data, lengths[s])
-    if failed is None and diverged_one(numbers):
+    if failed is None and diverged_one(counters):
         failed = len(starts)
     final = _final(sensordata.tolist(), heading, records[-1][2], failed is not None, k)
     if failed is None:
@@ -199,6 +200,8 @@ class _IntervalRun:
         self.controls = np.empty((5, n_segments))  # u1, u2, v (commanded), v and w applied
         self.rows, self.heading = np.empty((n_segments, model.nsensordata)), np.empty(n_segments)
         self.qpos, self.ctrl = np.empty((n_segments, model.nq)), np.empty((len(k.ctrl_rows), n_segments))
+        plan = spec.plan  # each segment's first step from its interval's start: its row in the rollout's sensors
+        self.offsets = plan.start - plan.start[plan.interval_first[plan.interval]]
 
     def interval(self, roller, a: int, b: int, heading: float, controls) -> float:
         """Step segments a..b open loop from the current state; returns the heading at the last segment start."""
@@ -213,7 +216,7 @@ class _IntervalRun:
         self.qpos[a] = data.qpos
         roller.rollout([model], [data], self.state0, np.repeat(self.ctrl[:, a:b].T, lengths, axis=0)[None],
                        nstep=nstep, state=states, sensordata=sensors, skip_checks=True)
-        offsets = plan.start[a:b] - plan.start[a]  # sensordata row i: the state after i steps
+        offsets = self.offsets[a:b]  # sensordata row i: the state after i steps
         rows = self.rows[a:b]
         np.take(sensors[0], offsets, axis=0, out=rows)
         self.qpos[a + 1:b] = states[0, offsets[1:] - 1, 1:1 + model.nq]  # state row i: after i + 1 steps
@@ -223,7 +226,7 @@ class _IntervalRun:
         end = states[0, -1]
         mujoco.mj_setState(model, data, end, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         mujoco.mj_forward(model, data)
-        self.end_finite = bool(np.all(np.isfinite(end)))
+        self.end_finite = bool(np.isfinite(end).all())
         return float(headings[-1])
 
     def segments_before_reset(self, a: int, b: int) -> int:
@@ -235,7 +238,7 @@ class _IntervalRun:
         first step leaves the clock as it was and keeps the interval (as does a non-finite state).
         """
         plan = self.spec.plan
-        offsets = plan.start[a:b] - plan.start[a]
+        offsets = self.offsets[a:b]
         clock = np.concatenate([self.state0[:, 0], self.states[0, :offsets[-1] + plan.length[b - 1], 0]])
         restarted = np.flatnonzero(~(np.diff(clock) > 0))
         if not len(restarted):

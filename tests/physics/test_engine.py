@@ -192,7 +192,7 @@ def test_interval_prediction_errors_of_all_intervals_at_once_equal_one_by_one():
 
 
 def test_an_interval_stepped_robot_mujoco_resets_keeps_nothing_of_the_reset(in_tmp_dir):
-    light = {"mass_scale": 1e-4}  # as in the batch test: a bad acceleration, then MuJoCo's reset
+    light = {"mass_scale": 3e-5}  # a disk 3 x 10^4 times lighter: a bad acceleration, then MuJoCo's reset
     period = run_closed_loop("disk", start=(0.5, 0.5, 0.0), eps=1.0, duration=2.0, model_params=light)
     interval = run_closed_loop("disk", start=(0.5, 0.5, 0.0), eps=1.0, duration=2.0, model_params=light,
                                stepping="interval")
@@ -252,9 +252,9 @@ def test_the_sampled_twin_is_simulate_at_the_record_times():
     feedback = make_feedback(0.4, 1.5, "sampled", None)
     x0 = np.array([[0.5, -1.0, 0.8], [-2.0, 0.3, -0.1]])
     t = np.arange(0, 1031) * 0.001  # intervals of 0.4 s, a last one of 0.23 s, times on the interval starts
-    states, poses = twin_path(feedback, x0, t, (0.0, 0.0, 0.0), 0.001)
+    states, poses = twin_path(feedback, x0, t, np.zeros(3), 0.001)
     expected = simulate(feedback.system, feedback, x0, t[-1], mode="sampled", points_per_interval=2).at(t)
     np.testing.assert_allclose(states, expected, rtol=0, atol=1e-12)
     np.testing.assert_allclose(poses, brockett_to_pose(expected), rtol=0, atol=1e-12)
-    single, _ = twin_path(feedback, x0[1], t, (0.0, 0.0, 0.0), 0.001)
+    single, _ = twin_path(feedback, x0[1], t, np.zeros(3), 0.001)
     np.testing.assert_allclose(single, states[1], rtol=0, atol=1e-12)

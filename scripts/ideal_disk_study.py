@@ -63,13 +63,7 @@ VARIANTS = {
 
 
 def variant_robot(params: dict, options: dict) -> RollingDisk:
-    class Variant(RollingDisk):
-        PRESET_TABLE = {**RollingDisk.PRESET_TABLE, "ideal": params}
-
-    robot = Variant(preset="ideal")
-    for name, value in options.items():
-        setattr(robot.model.opt, name, value)
-    return robot
+    return RollingDisk.variant("ideal", params, **options)
 
 
 def cm(value) -> float:

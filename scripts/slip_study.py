@@ -104,13 +104,7 @@ def disk_profiles():
 
 
 def variant_robot(cls, params, options):
-    class Variant(cls):
-        PRESET_TABLE = {**cls.PRESET_TABLE, "realistic": params}
-
-    robot = Variant(preset="realistic")
-    for name, value in options.items():
-        setattr(robot.model.opt, name, value)
-    return robot
+    return cls.variant("realistic", params, **options)
 
 
 def open_loop_slip(robot, profile, duration=12.0):

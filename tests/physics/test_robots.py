@@ -189,3 +189,13 @@ def test_bad_sensing_and_robot_options_raise():
         make_robot("diffdrive", friction=0.0)
     with pytest.raises(MjoscError, match="reset"):
         PoseSensing().measure(None, 0.0)
+
+
+def test_a_variant_replaces_one_preset_and_keeps_the_class():
+    from mjosc.physics.robots import RollingDisk
+
+    params = dict(RollingDisk.PRESET_TABLE["ideal"], friction=20.0)
+    variant = RollingDisk.variant("ideal", params, noslip_iterations=3)
+    assert isinstance(variant, RollingDisk) and variant.params["friction"] == 20.0
+    assert variant.model.opt.noslip_iterations == 3 and variant.model.pair_friction[0, 0] == 20.0
+    assert RollingDisk(preset="ideal").params["friction"] == RollingDisk.PRESET_TABLE["ideal"]["friction"] != 20.0

@@ -294,6 +294,19 @@ class Robot:
         """Distance rolled so far by the axle midpoint according to the wheel encoders (m)."""
         raise MjoscError(f"{type(self).__name__} has no wheel encoders")
 
+    @classmethod
+    def variant(cls, preset: str, params: dict, **model_options) -> "Robot":
+        """This robot with the preset's parameter table replaced by ``params`` (a study of one setting),
+        and fields of ``model.opt`` set from ``model_options`` (e.g. ``noslip_iterations=10``)."""
+        class Variant(cls):
+            PRESET_TABLE = {**cls.PRESET_TABLE, check_preset(preset): dict(params)}
+
+        Variant.__name__ = cls.__name__
+        robot = Variant(preset=preset)
+        for name, value in model_options.items():
+            setattr(robot.model.opt, name, value)
+        return robot
+
     def make_data(self) -> mujoco.MjData:
         return mujoco.MjData(self.model)
 

@@ -148,3 +148,13 @@ def test_bad_parking_options():
         ParkingController(plan_options={"windows": (0,)})
     with pytest.raises(MjoscError, match="finite"):
         ParkingController().command(0.0, [np.nan, 0, 0])
+
+
+def test_a_subnormal_displacement_gets_the_zero_control():
+    """A predicted path can end a subnormal x3 away from the goal (squares underflow there): its
+    interval is the zero control, not NaN (the realistic disk's base-eps run hit it)."""
+    from mjosc.unicycle.parking import windowed_control
+
+    control = windowed_control(np.array([0.0, 0.0, -5e-324]), np.zeros(3), 4, 1, None, "min")
+    assert control.design["a"] == 0.0 and control.design["v"] == [0.0, 0.0]
+    assert np.all(control.coefficients == 0.0)

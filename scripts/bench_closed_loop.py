@@ -117,7 +117,10 @@ def main() -> None:
             for mode in modes:
                 def loop():
                     t0 = time.perf_counter()
-                    run_closed_loop(robot, start=(1.0, 1.0, 0.5), eps=args.eps, duration=args.duration, mode=mode)
+                    # eq. S1 on every preset (limits "clip"): the loop this table has always timed; the
+                    # limit-aware design has its own table (--limit-aware)
+                    run_closed_loop(robot, start=(1.0, 1.0, 0.5), eps=args.eps, duration=args.duration, mode=mode,
+                                    limits="clip")
                     return time.perf_counter() - t0
 
                 rest = rolling = looped = float("inf")

@@ -1,4 +1,4 @@
-"""The unicycle <-> Brockett map (DESIGN.md): exact identities."""
+"""The unicycle <-> Brockett map (docs/architecture.md, "Unicycle and Brockett"): exact identities."""
 
 import math
 

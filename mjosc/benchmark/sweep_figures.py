@@ -92,7 +92,7 @@ def plot_start_map(spec, groups, path: Path, *, column: str, label: str, cmap: s
             ax.scatter(x[rest], y[rest], marker="o", facecolors="none", edgecolors="red", s=size * 1.6,
                        linewidths=0.8, label=late)
         ax.scatter(x[failed], y[failed], marker="x", color="red", s=size,
-                   label="failed (MuJoCo reset/warning or error)")
+                   label="failed (MuJoCo reset/warning, a stalled solver, or an error)")
         ax.plot([spec.goal[0]], [spec.goal[1]], marker="*", color="black", markersize=11, linestyle="none",
                 label="goal")
         ax.set_title(_panel_title(spec, key), fontsize=9)

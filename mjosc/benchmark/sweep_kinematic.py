@@ -18,6 +18,9 @@ import numpy as np
 from mjosc.errors import MjoscError
 
 _POINTS_PER_INTERVAL = 40  # output grid of the trajectory: time to tolerance is resolved to eps / 39
+#: A classical run's budget of ODE right-hand-side evaluations: a run that converges needs 5,000 to
+#: 8,000 (20 s, eps 0.5 to 1); past this one its gains chatter on a switching set, and the row is failed.
+CLASSICAL_MAX_EVALUATIONS = 100_000
 
 
 def kinematic_rows(parameter_rows: list[dict], settings: dict) -> list[dict]:
@@ -70,7 +73,8 @@ def _simulate(x0: np.ndarray, mode, eps, gamma, duration, settings) -> list:
                                  points_per_interval=_POINTS_PER_INTERVAL)]
     else:
         trajectories = [simulate(feedback.system, feedback, x, duration, mode=mode, rtol=settings["rtol"],
-                                 atol=settings["atol"], points_per_interval=_POINTS_PER_INTERVAL) for x in x0]
+                                 atol=settings["atol"], points_per_interval=_POINTS_PER_INTERVAL,
+                                 max_evaluations=CLASSICAL_MAX_EVALUATIONS) for x in x0]
     out = []
     for trajectory in trajectories:
         states = trajectory.x if trajectory.x.ndim == 3 else trajectory.x[None]

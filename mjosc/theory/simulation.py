@@ -145,6 +145,7 @@ def simulate(
     rtol: float = 1e-10,
     atol: float = 1e-12,
     max_step: float | None = None,
+    max_evaluations: int | None = None,
 ) -> Trajectory:
     """Simulate x' = sum u_i f_i(x) under ``feedback`` from x0 over [0, t_final].
 
@@ -172,6 +173,11 @@ def simulate(
     rtol, atol, max_step:
         Solver tolerances; ``max_step`` defaults to eps / (8 max|k|) in
         classical mode so that the oscillations are resolved.
+    max_evaluations:
+        Classical mode: a budget of right-hand-side evaluations (default none).  A
+        classical solution can reach a set where the gains switch and chatter, where an
+        adaptive solver's steps shrink without end; past the budget the run stops with
+        MjoscError saying when and where.
     """
     if not isinstance(feedback, OscillatingFeedback):
         raise MjoscError(f"feedback must be a mjosc.OscillatingFeedback, got {type(feedback).__name__}")
@@ -195,13 +201,17 @@ def simulate(
     x0 = _initial_states(x0, system.n)
     batched = x0.ndim == 2
     check_grid(t_final, eps, points_per_interval)
+    if max_evaluations is not None:
+        max_evaluations = whole_number(max_evaluations, "max_evaluations", minimum=1)
     return simulate_unchecked(system, feedback, x0, t_final, mode, method=method,
-                              points_per_interval=points_per_interval, rtol=rtol, atol=atol, max_step=max_step)
+                              points_per_interval=points_per_interval, rtol=rtol, atol=atol, max_step=max_step,
+                              max_evaluations=max_evaluations)
 
 
 def simulate_unchecked(system, feedback: OscillatingFeedback, x0: np.ndarray, t_final: float, mode: str, *,
                        method: str | None = None, points_per_interval: int = 40, rtol: float = 1e-10,
-                       atol: float = 1e-12, max_step: float | None = None) -> Trajectory:
+                       atol: float = 1e-12, max_step: float | None = None,
+                       max_evaluations: int | None = None) -> Trajectory:
     """:func:`simulate` of inputs already checked (x0 a float array (n,) or (B, n), mode the feedback's):
     for callers that checked them once, such as the kinematic twin of a MuJoCo run."""
     eps, batched = feedback.eps, x0.ndim == 2
@@ -219,7 +229,8 @@ def simulate_unchecked(system, feedback: OscillatingFeedback, x0: np.ndarray, t_
     if method == "exact":
         return _simulate_exact_brockett(feedback, x0, t_final, points_per_interval)
     runs = [
-        _simulate_ode(system, feedback, x, t_final, mode, method, points_per_interval, rtol, atol, max_step)
+        _simulate_ode(system, feedback, x, t_final, mode, method, points_per_interval, rtol, atol, max_step,
+                      max_evaluations)
         for x in (x0 if batched else x0[None])
     ]
     if not batched:
@@ -301,7 +312,8 @@ def _interval_control(gains, t0: float, eps: float, m: int):
     return lambda t: control_from_gains(t, gains, eps, m)
 
 
-def _simulate_ode(system, feedback, x0, t_final, mode, method, points_per_interval, rtol, atol, max_step):
+def _simulate_ode(system, feedback, x0, t_final, mode, method, points_per_interval, rtol, atol, max_step,
+                  max_evaluations=None):
     eps = feedback.eps
     m = system.m
     starts, lengths = _interval_grid(t_final, eps, points_per_interval)
@@ -353,7 +365,16 @@ def _simulate_ode(system, feedback, x0, t_final, mode, method, points_per_interv
     kmax = max(1, int(np.max(np.abs(feedback.gains(x0).k))) if feedback.S else 1)
     step = max_step if max_step else eps / (8 * kmax)
 
+    evaluations = [0]
+
     def rhs(t, y):
+        if max_evaluations is not None:
+            evaluations[0] += 1
+            if evaluations[0] > max_evaluations:
+                raise MjoscError(f"the ODE solver stalled: {max_evaluations:,} evaluations by t = {t:.4g} s of "
+                                 f"{t_final:g} s, at |x| = {np.linalg.norm(y):.2g} (the classical gains likely "
+                                 "chatter on a switching set there); raise max_evaluations or use mode 'sampled'",
+                                 parameters=("max_evaluations",))
         return system.rhs(y, feedback.control(t, y))
 
     t_eval = np.unique(np.concatenate([np.linspace(0, t_final, len(starts) * (points_per_interval - 1) + 1)]))

@@ -204,3 +204,16 @@ def test_swept_friction_reaches_the_disks_tyre_floor_pair():
     runs = [run_closed_loop(sweep._physics_robot("disk", "realistic", mu, 1.05, None), start=(1.0, 1.0, 0.5),
                             eps=0.5, duration=1.0, limits="clip") for mu in (0.3, 1.0)]
     assert runs[0].metrics["lateral_slip_rms"] > 1.2 * runs[1].metrics["lateral_slip_rms"]
+
+
+def test_a_stalled_classical_run_is_failed_in_its_own_row(tmp_path, monkeypatch):
+    """A classical solution whose solver exceeds the evaluation budget (its gains chattering on a
+    switching set, as from some starts at eps 1 and 1.5) is a failed row saying so; the others go on."""
+    from mjosc.benchmark import sweep_kinematic
+
+    monkeypatch.setattr(sweep_kinematic, "CLASSICAL_MAX_EVALUATIONS", 500)  # a 6 s run needs more
+    spec = _kinematic_spec(modes=("sampled", "classical"), rtol=1e-9, atol=1e-11)
+    rows = sweep.run_sweep(spec, tmp_path, workers=1, figures=False).rows
+    classical = [row for row in rows if row["mode"] == "classical"]
+    assert classical and all(row["failed"] == 1 and "stalled" in row["failure"] for row in classical)
+    assert all(row["failed"] == 0 for row in rows if row["mode"] == "sampled")

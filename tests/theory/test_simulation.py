@@ -149,3 +149,14 @@ def test_simulate_bad_inputs():
     tr = mjosc.simulate(b, fb, [1.0, 1.0, 2.0], 2.0)
     with pytest.raises(MjoscError, match="report times"):
         tr.at([3.0])
+
+
+def test_a_classical_run_past_its_evaluation_budget_says_where_it_stalled():
+    b = mjosc.theory.systems.brockett()
+    feedback = mjosc.OscillatingFeedback(b, 0.5, mode="classical")
+    with pytest.raises(mjosc.MjoscError, match=r"stalled: 500 evaluations by t = .* at \|x\| = "):
+        mjosc.simulate(b, feedback, [0.0, 0.6, -0.4], 5.0, max_evaluations=500)
+    with pytest.raises(mjosc.MjoscError, match="max_evaluations"):
+        mjosc.simulate(b, feedback, [0.0, 0.6, -0.4], 5.0, max_evaluations=0)
+    full = mjosc.simulate(b, feedback, [0.0, 0.6, -0.4], 5.0, max_evaluations=100_000)
+    assert np.array_equal(full.x, mjosc.simulate(b, feedback, [0.0, 0.6, -0.4], 5.0).x)

@@ -424,18 +424,24 @@ def time_to_tolerance(t, position_error, heading_error, settings: dict):
 
 
 def decay_rate(t, norms, eps: float):
-    """Least-squares slope of -ln|x| at the sampling instants j eps (see the module's table)."""
+    """Least-squares slope of -ln|x| at the sampling instants j eps (see the module's table).
+
+    |x| at an instant is the recorded value there, or (an output grid that does not fall on
+    the instants, as a classical run's when eps does not divide the duration) interpolated
+    between the two records around it.
+    """
     t, norms = np.asarray(t, float), np.asarray(norms, float)
     instants = np.arange(0.0, t[-1] + 1e-9, eps)
     index = np.clip(np.searchsorted(t, instants - 1e-9), 0, len(t) - 1)
-    index = index[np.abs(t[index] - instants) < 1e-6]  # only instants that were recorded
-    values = norms[index]
+    on_grid = np.abs(t[index] - instants) < 1e-6
+    values = np.where(on_grid, norms[index], np.interp(instants, t, norms))
     if not values.size or not math.isfinite(values[0]) or values[0] <= 0:
         return None
     keep = np.isfinite(values) & (values > _RELATIVE_FLOOR * values[0])
     if np.count_nonzero(keep) < 2:
         return None
-    slope = np.polyfit(t[index][keep], -np.log(values[keep]), 1)[0]
+    times = np.where(on_grid, t[index], instants)
+    slope = np.polyfit(times[keep], -np.log(values[keep]), 1)[0]
     return float(slope)
 
 

@@ -217,3 +217,11 @@ def test_a_stalled_classical_run_is_failed_in_its_own_row(tmp_path, monkeypatch)
     classical = [row for row in rows if row["mode"] == "classical"]
     assert classical and all(row["failed"] == 1 and "stalled" in row["failure"] for row in classical)
     assert all(row["failed"] == 0 for row in rows if row["mode"] == "sampled")
+
+
+def test_decay_rate_off_the_output_grid():
+    """eps need not divide the output grid (a classical run's): |x| is interpolated at the instants."""
+    t = np.linspace(0.0, 20.0, 14 * 39 + 1)  # the grid of 14 intervals of 20 / 14 s
+    norms = np.exp(-0.5 * t)
+    assert sweep.decay_rate(t, norms, 1.5) == pytest.approx(0.5, rel=1e-3)
+    assert sweep.decay_rate(t, norms, 20.0 / 14) == pytest.approx(0.5, rel=1e-12)  # on the grid: exact

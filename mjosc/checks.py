@@ -129,14 +129,14 @@ def state(value, n: int, name: str = "x") -> np.ndarray:
     return array
 
 
-def bounded_count(count: float, limit: int, what: str, fix: str, *, parameters: tuple[str, ...] = ()) -> int:
+def bounded_count(count: float, limit: int, what: str, fix: str) -> int:
     """``count`` (a float, possibly inf) as an int when it is at most ``limit``.
 
     For every quantity that sizes an array or a loop (grid points, intervals,
     frames, steps), checked before anything is allocated; the message gives the
-    limit and ``fix`` says which input to change (``parameters`` names it).
+    limit and ``fix`` says which input to change.
     """
     if not count <= limit:  # also catches nan and inf
         shown = f"{count:,}" if isinstance(count, int) else f"{count:.3g}"
-        raise MjoscError(f"{what} would be {shown}, more than the limit {limit:,}; {fix}", parameters=parameters)
+        raise MjoscError(f"{what} would be {shown}, more than the limit {limit:,}; {fix}")
     return int(count)

@@ -27,7 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from mjosc.cli._parse import floats
+from mjosc.cli._parse import floats, number
 from mjosc.errors import MjoscError
 
 
@@ -119,13 +119,11 @@ def run_options(args) -> dict:
     """The keyword arguments of the run the options describe: numbers parsed, nothing checked yet
     (:func:`~mjosc.physics.closed_loop.run_closed_loop` checks them all, once, before any work)."""
     explicit = getattr(args, "_explicit", set())
-    given = {name: None if text is None else floats(text, name=FLAGS[name])
-             for name, text in (("start", args.start), ("goal", args.goal), ("eps", args.eps),
-                                ("gamma", args.gamma), ("duration", args.duration),
-                                ("tol_position", args.tol_position), ("tol_heading", args.tol_heading),
-                                ("pose_noise", args.pose_noise))}
-    options = {name: value if value is None or name in ("start", "goal", "pose_noise") else _one(value, name)
-               for name, value in given.items()}
+    options = {name: floats(text, name=FLAGS[name])
+               for name, text in (("start", args.start), ("goal", args.goal), ("pose_noise", args.pose_noise))}
+    options.update({name: None if text is None else number(text, name=FLAGS[name])
+                    for name, text in (("eps", args.eps), ("gamma", args.gamma), ("duration", args.duration),
+                                       ("tol_position", args.tol_position), ("tol_heading", args.tol_heading))})
     if args.fit_limits:  # a default eps or gamma (``mjosc demo``) is not a given one
         options.update({name: None for name in ("eps", "gamma") if FLAGS[name] not in explicit})
     options.update(preset=args.preset, mode=args.mode, branch=args.branch, fit_limits=args.fit_limits,
@@ -133,12 +131,6 @@ def run_options(args) -> dict:
     if args.chassis is not None:
         options["robot_options"] = {"chassis": args.chassis}
     return options
-
-
-def _one(values: list[float], name: str) -> float:
-    if len(values) != 1:
-        raise MjoscError(f"{FLAGS[name]} needs one number, got {len(values)}")
-    return values[0]
 
 
 def run_from_args(args, *, progress: bool = True):

@@ -28,6 +28,9 @@ def main() -> int:
         if not _STOPPED:
             raise
         terminated = _STOPPED[0] == signal.SIGTERM
+        # a half-built object (the interrupt landed in its constructor) may fail in __del__ as the
+        # traceback is freed: the process ends on the one line below, so say nothing of it
+        sys.unraisablehook = lambda unraisable: None
         print(f"mjosc: {'terminated' if terminated else 'interrupted'}", file=sys.stderr)
         return 143 if terminated else 130
     return cli_main()

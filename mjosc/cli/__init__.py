@@ -175,12 +175,22 @@ def _run(argv: list[str], command: str | None) -> int:
         return int(args._main(args) or 0)
 
 
-def _interrupted(name: str, *, terminated: bool) -> int:
+def _ignore_unraisable(unraisable) -> None:
+    """An unraisable-exception hook that prints nothing (installed only once the command is ending)."""
+
+
+def _interrupted(name: str, *, terminated: bool, ending_process: bool) -> int:
+    if ending_process:
+        # An interrupt that lands in a constructor (e.g. pyparsing's while matplotlib imports)
+        # leaves a half-built object whose __del__ fails when the traceback is freed; the process
+        # ends on this one line, so such "Exception ignored in ..." reports are noise.
+        sys.unraisablehook = _ignore_unraisable
     print(f"{name}: {'terminated' if terminated else 'interrupted'}", file=sys.stderr)
     return 143 if terminated else 130
 
 
 def main(argv: list[str] | None = None) -> int:
+    ending_process = argv is None  # the console script; in-process callers keep their hooks
     argv = _attach_negative_values(list(sys.argv[1:] if argv is None else argv))
     command = next((a for a in argv if not a.startswith("-")), None)
     name = f"mjosc {command}" if command in COMMANDS else "mjosc"
@@ -199,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name}: error: {exc}", file=sys.stderr)
             return 2
         except KeyboardInterrupt as exc:
-            return _interrupted(name, terminated=isinstance(exc, Terminated))
+            return _interrupted(name, terminated=isinstance(exc, Terminated), ending_process=ending_process)
         except BrokenPipeError:
             # The reader (e.g. `| head`) went away: stop quietly, as other tools do.
             devnull = os.open(os.devnull, os.O_WRONLY)
@@ -209,7 +219,8 @@ def main(argv: list[str] | None = None) -> int:
             # an extension turned the interrupt into its own error (e.g. "ImportError:
             # initialization failed" when Ctrl-C lands in its start-up)
             if _received:
-                return _interrupted(name, terminated=_received[0] == signal.SIGTERM)
+                return _interrupted(name, terminated=_received[0] == signal.SIGTERM,
+                                   ending_process=ending_process)
             raise
 
 

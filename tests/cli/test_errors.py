@@ -264,3 +264,24 @@ def test_a_signal_while_mjosc_imports_gives_one_line(tmp_path):
             continue
         assert child.returncode == code, err
         assert err.count("\n") == 1 and word in err and "Traceback" not in err
+
+
+def test_an_interrupt_in_a_constructor_gives_one_line(tmp_path):
+    """Ctrl-C inside a constructor (as in pyparsing's while matplotlib imports) leaves a half-built
+    object whose ``__del__`` fails once the traceback is freed: still one line and 130."""
+    import subprocess
+    import sys
+
+    code_text = (
+        "import sys, mjosc.cli as cli\n"
+        "class HalfBuilt:\n"
+        "    def __init__(self):\n"
+        "        raise KeyboardInterrupt\n"
+        "    def __del__(self):\n"
+        "        self.expr\n"
+        "cli._run = lambda argv, command: HalfBuilt()\n"
+        "sys.exit(cli.main())\n")
+    child = subprocess.run([sys.executable, "-c", code_text, "compare"], cwd=tmp_path, capture_output=True,
+                           text=True, timeout=120)
+    assert child.returncode == 130, child.stderr
+    assert child.stderr == "mjosc compare: interrupted\n"

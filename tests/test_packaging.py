@@ -25,14 +25,27 @@ def test_every_subpackage_is_listed():
     assert "mjosc.assets" in listed
 
 
-def test_installed_package_has_commands_and_assets():
-    from importlib import resources
+def test_installed_package_has_commands_and_assets(tmp_path):
+    """The installed distribution (not a checkout that ``python -m pytest`` puts first on sys.path)
+    ships the commands and every robot's assets."""
+    import subprocess
+    from importlib import metadata
 
-    import mjosc.cli.simulate  # noqa: F401  (shipped, not only in a checkout)
-
-    assets = resources.files("mjosc.assets")
-    names = {f"{d.name}/{p.name}" for d in assets.iterdir() if d.is_dir() for p in d.iterdir()}
-    for robot in ("rolling_disk", "diffdrive"):
+    try:
+        metadata.distribution("mjosc")
+    except metadata.PackageNotFoundError:
+        pytest.skip("mjosc is not installed in this environment (pip install '.[test]')")
+    probe = (
+        "from importlib import resources\n"
+        "import mjosc.cli.simulate\n"  # shipped, not only in a checkout
+        "assets = resources.files('mjosc.assets')\n"
+        "print('\\n'.join(f'{d.name}/{p.name}' for d in assets.iterdir() if d.is_dir() for p in d.iterdir()))\n")
+    # -P and a neutral working directory: import what is installed
+    found = subprocess.run([sys.executable, "-P", "-c", probe], cwd=tmp_path, capture_output=True, text=True,
+                           timeout=120)
+    assert found.returncode == 0, found.stderr
+    names = set(found.stdout.split())
+    for robot in ("rolling_disk", "diffdrive", "car"):
         assert {f"{robot}/{robot}.xml", f"{robot}/scene.xml", f"{robot}/README.md"} <= names
     assert "common/floor.xml" in names
 

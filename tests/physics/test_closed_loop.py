@@ -2,7 +2,6 @@
 
 import json
 import math
-from importlib import resources
 
 import mujoco
 import numpy as np
@@ -13,6 +12,7 @@ from mjosc.errors import MjoscError
 from mjosc.physics.closed_loop import METRIC_KEYS, run_closed_loop
 from mjosc.unicycle.limits import choose_gamma_eps, kinematic_peaks
 from mjosc.physics.robots import PRESETS, ROBOTS, make_robot
+from mjosc.physics.robots.base import asset_path
 
 START = (1.0, 1.0, 0.5)
 
@@ -27,7 +27,8 @@ def disk_runs():
 @pytest.mark.parametrize("preset", PRESETS)
 def test_scene_loads_from_the_package_with_named_cameras_and_sensors(name, preset):
     robot = make_robot(name, preset=preset)
-    assert resources.files("mjosc.assets").joinpath(robot.scene_file).is_file()
+    with asset_path(robot.scene_file) as scene:  # the installed package's, or a bare checkout's assets/
+        assert scene.is_file()
     m = robot.model
     for camera in ("track", "overview"):
         assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, camera) >= 0

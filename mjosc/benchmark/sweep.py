@@ -341,7 +341,6 @@ def _single_row(model_robot, params: dict, settings: dict) -> dict:
 
 
 _ROBOTS: dict = {}  # per process: (robot, preset, chassis, friction, mass) -> Robot
-_CONTACT_GEOMS = {"disk": ("wheel_contact",), "diffdrive": ("left_wheel_contact", "right_wheel_contact")}
 
 
 def _total_mass(model) -> float:
@@ -351,29 +350,28 @@ def _total_mass(model) -> float:
 def _physics_robot(robot: str, preset: str, friction: float, mass: float, chassis):
     """The robot with these physics parameters, built once per process.
 
-    Set on the model here: ``geom_friction[:, 0]`` of the wheel contacts and the
-    tangential friction of an explicit contact pair (the disk's tyre-floor pair, which
-    MuJoCo uses instead of the geoms'), and every body's mass and inertia scaled so
-    that the total is ``mass`` (then ``mj_setConst``).  At the preset's own values
-    the model is untouched.
+    Its compiled model takes them as a run's ``model_params`` would
+    (:func:`mjosc.physics.robots.base.apply_model_params`): the wheels' sliding friction (the
+    disk's tyre-floor pair included) and every body's mass and inertia scaled so that the
+    total is ``mass`` (then ``mj_setConst``).  At the preset's own mass it is not scaled.
     """
     key = (robot, preset, chassis, friction, mass)
     if key not in _ROBOTS:
         import mujoco
 
         from mjosc.physics.robots import make_robot
+        from mjosc.physics.robots.base import apply_model_params
 
         if len(_ROBOTS) >= 16:
             _ROBOTS.clear()
         made = make_robot(robot, preset=preset, **({"chassis": chassis} if chassis else {}))
         model = made.model
-        for name in _CONTACT_GEOMS[robot]:
-            model.geom_friction[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name), 0] = friction
-        model.pair_friction[:, :2] = friction  # no rows without pairs
+        params = {"friction": friction}
         scale = mass / _total_mass(model)
         if scale != 1.0:
-            model.body_mass[1:] *= scale
-            model.body_inertia[1:] *= scale
+            params["mass_scale"] = scale
+        apply_model_params(lambda name: getattr(model, name), model, params)
+        if scale != 1.0:
             mujoco.mj_setConst(model, mujoco.MjData(model))
         _ROBOTS[key] = made
     return _ROBOTS[key]

@@ -34,6 +34,7 @@ from mjosc.physics.limit_aware import (LIMIT_MODES, check_limits, check_sensing,
 from mjosc.physics.metrics import METRIC_KEYS, drive_metrics, run_metrics
 from mjosc.physics.record import RunRecord
 from mjosc.physics.robots import ROBOTS, Robot, make_robot
+from mjosc.physics.robots.base import MODEL_PARAMS, apply_model_params
 from mjosc.physics.stepping import check_representable, mujoco_warnings_to
 from mjosc.physics.timing import plan_timing, segment_plan
 from mjosc.physics.twin import interval_prediction_errors, make_feedback, twin_path
@@ -48,8 +49,6 @@ __all__ = ["RunRecord", "run_closed_loop", "run_closed_loops", "METRIC_KEYS", "S
 #: How a run steps MuJoCo: "period" (feedback every control period, the reference) or
 #: "interval" (each sampling interval open loop on the predicted path, sampled mode only).
 STEPPINGS = ("period", "interval")
-#: Per-robot model parameters: the sliding friction of every contact, a factor on every body's mass and inertia.
-MODEL_PARAMS = ("friction", "mass_scale")
 
 
 def _robot(robot_or_name, preset, robot_options) -> Robot:
@@ -70,17 +69,6 @@ def _check_model_params(params) -> dict:
             raise MjoscError(f"unknown model parameter {name!r}; choose from {', '.join(MODEL_PARAMS)}")
         params[name] = positive_number(params[name], name)
     return params
-
-
-def _apply_model_params(field, base: mujoco.MjModel, params: dict) -> None:
-    """Write the parameters into the model fields ``field(name)`` returns (a model's or a batch row's)."""
-    if "friction" in params:  # MuJoCo takes a contact's friction as the larger geom's, an explicit pair's as its own
-        field("geom_friction")[:, 0] = params["friction"]
-        if base.npair:  # the disk's tyre-floor pair: both tangential directions, as the robot's own friction option
-            field("pair_friction")[:, :2] = params["friction"]
-    if "mass_scale" in params:
-        field("body_mass")[1:] = base.body_mass[1:] * params["mass_scale"]
-        field("body_inertia")[1:] = base.body_inertia[1:] * params["mass_scale"]
 
 
 def _spec(robot, *, start, goal, eps, duration, mode, gamma, branch, record_hz, control_dt, tol_position,
@@ -273,7 +261,7 @@ def run_closed_loop(
     model = robot.model
     if spec.model_params:
         model = copy.copy(model)
-        _apply_model_params(lambda name: getattr(model, name), robot.model, spec.model_params)
+        apply_model_params(lambda name: getattr(model, name), robot.model, spec.model_params)
     data = mujoco.MjData(model)
     if spec.model_params:
         mujoco.mj_setConst(model, data)
@@ -411,7 +399,7 @@ def _run_batch(robot, specs, nthread: int) -> list[RunRecord]:
     state = np.empty(batch.nstate)
     for i, spec in enumerate(specs):
         if spec.model_params:
-            _apply_model_params(lambda name, i=i: batch.expand(name)[i], robot.model, spec.model_params)
+            apply_model_params(lambda name, i=i: batch.expand(name)[i], robot.model, spec.model_params)
         _place(robot, robot.model, scratch, spec)
         mujoco.mj_getState(robot.model, scratch, state, mujoco.mjtState.mjSTATE_INTEGRATION)
         batch.state[i] = state

@@ -338,6 +338,30 @@ class CommandQueue:
         return self.robot.command(data, *self._pending.popleft())
 
 
+#: Parameters a compiled robot model (or one row of a ``mujoco.batch.Batch``) takes without a
+#: rebuild: the wheels' sliding friction, a factor on every body's mass and inertia.
+MODEL_PARAMS = ("friction", "mass_scale")
+
+
+def apply_model_params(field, base: mujoco.MjModel, params: dict) -> None:
+    """Write checked ``params`` (keys from :data:`MODEL_PARAMS`) into the model fields ``field(name)``
+    returns: a compiled model's own arrays or a batch row's.
+
+    The one place these parameters reach a compiled model (a run's, a batch row's, a sweep's);
+    the robot's own ``friction`` and ``mass_scale`` options edit its spec before compiling.  After
+    a mass change the caller recomputes the derived constants (``mj_setConst``, ``Batch.set_const``).
+    """
+    if "friction" in params:
+        # a contact takes the higher-priority geom's friction (the wheels' over the floor's) and an
+        # explicit pair its own (the disk's tyre-floor pair: both tangential directions)
+        field("geom_friction")[:, 0] = params["friction"]
+        if base.npair:
+            field("pair_friction")[:, :2] = params["friction"]
+    if "mass_scale" in params:
+        field("body_mass")[1:] = base.body_mass[1:] * params["mass_scale"]
+        field("body_inertia")[1:] = base.body_inertia[1:] * params["mass_scale"]
+
+
 def _scale_masses(spec: mujoco.MjSpec, scale: float) -> None:
     for body in spec.bodies:
         if body.name != "world":

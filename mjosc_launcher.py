@@ -7,6 +7,7 @@ instead of Python's traceback.  Once :func:`mjosc.cli.main` runs, its own
 handlers take over.
 """
 
+import os
 import signal
 import sys
 
@@ -28,11 +29,11 @@ def main() -> int:
         if not _STOPPED:
             raise
         terminated = _STOPPED[0] == signal.SIGTERM
-        # a half-built object (the interrupt landed in its constructor) may fail in __del__ as the
-        # traceback is freed: the process ends on the one line below, so say nothing of it
-        sys.unraisablehook = lambda unraisable: None
         print(f"mjosc: {'terminated' if terminated else 'interrupted'}", file=sys.stderr)
-        return 143 if terminated else 130
+        sys.stderr.flush()
+        # end now, without the interpreter's finalization: an import cut short can leave half-built
+        # objects and extensions whose teardown would print (or abort) after the one line
+        os._exit(143 if terminated else 130)
     return cli_main()
 
 

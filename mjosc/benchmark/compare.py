@@ -20,7 +20,6 @@ same starts, whatever the number of workers.  Success and time to tolerance foll
 
 from __future__ import annotations
 
-import gc
 import io
 import json
 import multiprocessing
@@ -35,6 +34,7 @@ from pathlib import Path
 
 from mjosc.benchmark import figures, results
 from mjosc.benchmark.episode import cached_controller, episode_metrics, resolved_gains, run_episode, start_seeds
+from mjosc.benchmark.executors import stop_resource_tracker
 from mjosc.errors import MjoscError
 
 __all__ = ["compare", "Request", "check_request", "check_writable", "run_all", "write_outputs", "start_seeds",
@@ -131,16 +131,6 @@ def _episode_task(task):
     return key, run_episode(env_id, name, seed, env_kwargs=env_kwargs, controller_params=params)
 
 
-def _stop_resource_tracker() -> None:
-    """End multiprocessing's resource tracker now instead of when this process exits."""
-    from multiprocessing import resource_tracker
-
-    gc.collect()  # the pool's semaphores unregister themselves when collected
-    stop = getattr(resource_tracker._resource_tracker, "_stop", None)  # present in Python >= 3.11
-    if stop is not None:
-        stop()
-
-
 def _run_in_pool(tasks, jobs: int, done: dict, tick) -> None:
     # children inherit an ignored SIGINT through exec, so a Ctrl-C while they import is silent too
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -163,7 +153,7 @@ def _run_in_pool(tasks, jobs: int, done: dict, tick) -> None:
         # (and unregistered) before the tracker stops, instead of being reported as leaked
         traceback.clear_frames(exc.__traceback__)
         del pool
-        _stop_resource_tracker()
+        stop_resource_tracker()
         raise
 
 

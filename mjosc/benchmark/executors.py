@@ -31,6 +31,22 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def stop_resource_tracker() -> None:
+    """End multiprocessing's resource tracker now instead of when this process exits.
+
+    Call it once the pools are gone and nothing refers to them (clear the frames of a traceback
+    that held one): their semaphores unregister as they are collected, so the tracker stops
+    without reporting them as leaked.
+    """
+    import gc
+    from multiprocessing import resource_tracker
+
+    gc.collect()
+    stop = getattr(resource_tracker._resource_tracker, "_stop", None)  # present in Python >= 3.11
+    if stop is not None:
+        stop()
+
+
 def _call(packed):
     function, index, arguments = packed
     return index, function(*arguments)

@@ -23,6 +23,7 @@ import re
 import signal
 import sys
 import threading
+import traceback
 import warnings
 
 from mjosc.errors import MjoscError, MjoscWarning, Terminated
@@ -176,21 +177,47 @@ def _run(argv: list[str], command: str | None) -> int:
 
 
 def _ignore_unraisable(unraisable) -> None:
-    """An unraisable-exception hook that prints nothing (installed only once the command is ending)."""
+    """An unraisable-exception hook that prints nothing (once the console script is ending)."""
 
 
-def _interrupted(name: str, *, terminated: bool, ending_process: bool) -> int:
-    if ending_process:
-        # An interrupt that lands in a constructor (e.g. pyparsing's while matplotlib imports)
-        # leaves a half-built object whose __del__ fails when the traceback is freed; the process
-        # ends on this one line, so such "Exception ignored in ..." reports are noise.
-        sys.unraisablehook = _ignore_unraisable
+_ending: list[bool] = [False]  # main() of the console script (no argv), not an in-process call
+
+
+def _interrupted(name: str, *, terminated: bool) -> int:
+    code = 143 if terminated else 130
     print(f"{name}: {'terminated' if terminated else 'interrupted'}", file=sys.stderr)
-    return 143 if terminated else 130
+    return end_interrupted(code)
+
+
+def end_interrupted(code: int) -> int:
+    """After a Ctrl-C's or SIGTERM's one line: end the console script now, with ``code``.
+
+    Every cleanup of the command (workers ended, partial files removed) has run by then, as the
+    interrupt passed through its ``finally`` blocks.  The process skips the interpreter's
+    finalization: an interrupt that landed inside an extension or a constructor (pyparsing's,
+    while matplotlib imports) can make that teardown print "Exception ignored in ... __del__" or
+    abort after the line.  An in-process call of :func:`main` gets ``code`` back instead.
+    """
+    if not _ending[0]:
+        return code
+    sys.unraisablehook = _ignore_unraisable  # a half-built object's __del__ failing as it is freed
+    in_flight = sys.exc_info()[1]
+    if in_flight is not None:
+        traceback.clear_frames(in_flight.__traceback__)  # let go of what the interrupted frames held
+    if "multiprocessing.resource_tracker" in sys.modules:
+        from mjosc.benchmark.executors import stop_resource_tracker
+
+        stop_resource_tracker()  # after the pools are collected: no semaphore reported as leaked
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a reader that went away, a closed stream: nothing to keep
+            pass
+    os._exit(code)
 
 
 def main(argv: list[str] | None = None) -> int:
-    ending_process = argv is None  # the console script; in-process callers keep their hooks
+    _ending[0] = argv is None
     argv = _attach_negative_values(list(sys.argv[1:] if argv is None else argv))
     command = next((a for a in argv if not a.startswith("-")), None)
     name = f"mjosc {command}" if command in COMMANDS else "mjosc"
@@ -209,7 +236,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name}: error: {exc}", file=sys.stderr)
             return 2
         except KeyboardInterrupt as exc:
-            return _interrupted(name, terminated=isinstance(exc, Terminated), ending_process=ending_process)
+            return _interrupted(name, terminated=isinstance(exc, Terminated))
         except BrokenPipeError:
             # The reader (e.g. `| head`) went away: stop quietly, as other tools do.
             devnull = os.open(os.devnull, os.O_WRONLY)
@@ -219,8 +246,7 @@ def main(argv: list[str] | None = None) -> int:
             # an extension turned the interrupt into its own error (e.g. "ImportError:
             # initialization failed" when Ctrl-C lands in its start-up)
             if _received:
-                return _interrupted(name, terminated=_received[0] == signal.SIGTERM,
-                                   ending_process=ending_process)
+                return _interrupted(name, terminated=_received[0] == signal.SIGTERM)
             raise
 
 

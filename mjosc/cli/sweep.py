@@ -15,6 +15,7 @@ from __future__ import annotations
 import sys
 import time
 
+from mjosc.cli import end_interrupted
 from mjosc.cli._parse import floats
 from mjosc.errors import MjoscError, Terminated
 
@@ -115,7 +116,7 @@ def main(args) -> int:
         why, code = ("terminated", 143) if isinstance(stop, Terminated) else ("interrupted", 130)
         print(f"mjosc sweep: {why}; {saved_runs(args.out)} of {total} runs saved in {args.out}/results.csv; "
               "the same command resumes", file=sys.stderr)
-        return code
+        return end_interrupted(code)
     rows = result.rows
     converged = sum(row["converged"] == 1 for row in rows)
     failed = sum(row["failed"] == 1 for row in rows)

@@ -180,7 +180,7 @@ def _ignore_unraisable(unraisable) -> None:
     """An unraisable-exception hook that prints nothing (once the console script is ending)."""
 
 
-_ending: list[bool] = [False]  # main() of the console script (no argv), not an in-process call
+_console_script = False  # main() runs as the program (no argv), not as an in-process call
 
 
 def _interrupted(name: str, *, terminated: bool) -> int:
@@ -198,8 +198,11 @@ def end_interrupted(code: int) -> int:
     while matplotlib imports) can make that teardown print "Exception ignored in ... __del__" or
     abort after the line.  An in-process call of :func:`main` gets ``code`` back instead.
     """
-    if not _ending[0]:
+    if not _console_script:
         return code
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):  # a second Ctrl-C cannot cut the ending short
+            signal.signal(sig, signal.SIG_IGN)
     sys.unraisablehook = _ignore_unraisable  # a half-built object's __del__ failing as it is freed
     in_flight = sys.exc_info()[1]
     if in_flight is not None:
@@ -217,7 +220,8 @@ def end_interrupted(code: int) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    _ending[0] = argv is None
+    global _console_script
+    _console_script = argv is None
     argv = _attach_negative_values(list(sys.argv[1:] if argv is None else argv))
     command = next((a for a in argv if not a.startswith("-")), None)
     name = f"mjosc {command}" if command in COMMANDS else "mjosc"

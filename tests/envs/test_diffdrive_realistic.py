@@ -74,7 +74,7 @@ def _episode(name, seed, steps):
         pos.append(info["position_error"])
         head.append(info["heading_error"])
         sat.append(info["saturated"])
-        rim.append(abs(info["v"]) + 0.08 * abs(info["w"]))
+        rim.append(abs(info["v_command"]) + 0.08 * abs(info["w_command"]))  # before the robot clips
     outcome = tolerance_outcome(t, pos, head, tol_position=env.tol_position, tol_heading=env.tol_heading,
                                 hold_time=env.hold_time)
     return outcome, np.mean(sat), max(rim)

@@ -114,14 +114,15 @@ def test_disk_follows_the_kinematic_model(disk_runs):
 
 
 @pytest.mark.parametrize("start, eps", [((0.0, 2.0, 0.0), 0.5), ((0.5, -1.8, -3.0), 1.0)])
-def test_ideal_disk_predicts_every_interval_to_1_cm_from_the_hardest_starts_2_m_away(start, eps):
-    # the two worst of scripts/ideal_disk_study.py's 16 runs (9.49 and 2.64 cm before the preset's
-    # 1 ms commands, friction 100 and kv 20 / 150; 0.28 and 0.80 cm now over 20 s), whose largest
-    # errors come in the first intervals
+def test_ideal_disk_predicts_every_interval_to_half_a_centimetre_2_m_away(start, eps):
+    # the two worst starts of scripts/ideal_disk_study.py's 16 runs under the old preset (9.49 and
+    # 2.64 cm); with friction 100, kv 20 / 150 and v at each period's midpoint they give 0.23 and
+    # 0.07 cm, with the largest errors in the first intervals (v at the period's start: 0.62 and 1.63 cm)
     run = run_closed_loop("disk", start=start, eps=eps, duration=2.0)
     errors = run.interval_prediction_error
     assert len(errors) >= 2 and run.failure is None
-    assert errors.max() <= 0.01
+    assert errors.max() <= 0.005
+
 
 def test_record_follows_the_contract_and_the_twin_is_exact(disk_runs):
     run = disk_runs[0.5]

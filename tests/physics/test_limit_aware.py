@@ -26,8 +26,8 @@ def _assert_within_the_burger_limits(run):
     assert m["peak_wheel_speed"] <= BURGER["wheel"]
     assert m["peak_dv_dt"] <= BURGER["accel"] and m["peak_dw_dt"] <= BURGER["alpha"]
     assert m["lateral_slip_rms"] <= BURGER["slip"]
-    # what reached the wheels (after the latency) stays within the rim limit too
-    rim = np.abs(run.applied[:, 0]) + 0.5 * run.robot.track * np.abs(run.applied[:, 1])
+    # what the law commanded (before the robot's clip) stays within the rim limit too
+    rim = np.abs(run.command[:, 0]) + 0.5 * run.robot.track * np.abs(run.command[:, 1])
     assert rim.max() <= BURGER["wheel"]
 
 
@@ -44,7 +44,9 @@ def test_the_burger_parks_within_its_limits_fast(burger_run):
     assert m["time_to_tolerance"] <= 18.7  # below the one time-scaled deadbeat interval of the issue
     assert m["time_to_tolerance"] <= 1.25 * m["predicted_time"]
     # intervals: the plan's, then re-planned from the measured pose; reported as started
-    assert m["interval_lengths"] == pytest.approx(run.controller.interval_lengths)
+    # each interval runs its planned length, rounded up to the next control period
+    overrun = np.diff(run.controller.interval_starts) - np.asarray(m["interval_lengths"][:-1])
+    assert np.all(overrun >= -1e-9) and np.all(overrun < run.robot.control_dt + 1e-9)
     assert len(m["interval_lengths"]) >= 3 and min(m["interval_lengths"]) >= 0.1
     # the twin is the time-scaled prediction: MuJoCo stays close to it, each interval lands near its target
     assert m["max_deviation"]["position"] <= 0.05

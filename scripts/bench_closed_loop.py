@@ -78,7 +78,7 @@ def limit_aware(repeat: int) -> None:
         shares.append(100 * in_loop / loop)
         print(f"  total {total:6.2f} s: plan {plans[0]:6.2f} s, basis tables {1e3 * tables[0]:4.1f} ms; closed loop "
               f"{loop:5.2f} s, of which per-interval prediction {1e3 * in_loop:6.1f} ms ({started} intervals, "
-              f"{shares[-1]:4.1f} %); twin prediction {1e3 * twin:5.1f} ms", flush=True)
+              f"{1e3 * in_loop / started:.2f} ms each, {shares[-1]:4.1f} %); twin prediction {1e3 * twin:5.1f} ms", flush=True)
     print(f"  per-interval prediction: median {statistics.median(shares):.1f} % of the closed loop "
           f"(target <= 5 %), range {min(shares):.1f}-{max(shares):.1f} %; load average {os.getloadavg()[0]:.2f}")
 

@@ -1,8 +1,8 @@
 """Train the PPO baseline on an mjosc env and save the policy, its training curve and its seed.
 
     python scripts/train_ppo.py --steps 200000 --seed 0 --out docs [--policy-out PATH]
-    python scripts/train_ppo.py --env mjosc/DiffDrive-v0 --preset realistic --steps 400000 \
-        --max-minutes 13 --out docs --policy-out mjosc/controllers/ppo_diffdrive.zip
+    python scripts/train_ppo.py --env mjosc/DiffDrive-v0 --preset realistic --steps 1000000 \
+        --episode-steps 600 --max-minutes 13 --seed 0 --out docs --policy-out mjosc/controllers/ppo_diffdrive.zip
 
 The default name is ppo_unicycle for mjosc/Unicycle-v0 and ppo_diffdrive for
 mjosc/DiffDrive-v0.  ``--max-minutes`` stops training early at a wall-time budget

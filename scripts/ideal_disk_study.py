@@ -31,6 +31,7 @@ import mujoco
 import numpy as np
 
 from mjosc._io import atomic_path
+from mjosc.envs.base import arc_step
 from mjosc.physics.closed_loop import run_closed_loop
 from mjosc.physics.control import sampled_controls
 from mjosc.physics.robots import RollingDisk
@@ -80,14 +81,6 @@ def measure(robot, duration: float) -> dict:
                 slip=1000 * standard[0.5]["lateral_slip_rms"], seconds=time.perf_counter() - t0)
 
 
-def _arc(x, y, theta, v, w, h):
-    """The exact unicycle under (v, w) held for h."""
-    if abs(w) < 1e-12:
-        return x + v * h * math.cos(theta), y + v * h * math.sin(theta), theta
-    return (x + v / w * (math.sin(theta + w * h) - math.sin(theta)),
-            y - v / w * (math.cos(theta + w * h) - math.cos(theta)), theta + w * h)
-
-
 def command_floor(start, eps: float, period: float, intervals: int = 6, midpoint: bool = False) -> float:
     """Largest gap (m) between the held-u prediction and the exact unicycle under the loop's held (v, w).
 
@@ -109,7 +102,7 @@ def command_floor(start, eps: float, period: float, intervals: int = 6, midpoint
                 across = 0.5 * (x3[k] + half * (u1[k] * x2[k] - u2[k] * x1[k]) + m1 * m2)
             else:
                 across = x * math.sin(theta) - y * math.cos(theta)
-            x, y, theta = _arc(x, y, theta, u2[k] + across * u1[k], u1[k], period)
+            x, y, theta = arc_step((x, y, theta), u2[k] + across * u1[k], u1[k], period)
         predicted = brockett_to_pose(np.array([[x1[-1], x2[-1], x3[-1]]]))[0]
         worst = max(worst, math.hypot(predicted[0] - x, predicted[1] - y))
     return worst

@@ -242,15 +242,19 @@ def _chained_or_nan(state, wheelbase: float) -> np.ndarray:
 
 
 def _drive(robot: Car, spec: _CarSpec, log: _CarLog, t, pose, twin_pose) -> dict:
-    """Time to tolerance, commanded peaks and accelerations; the yaw rate is v tan(phi) / wheelbase."""
+    """Time to tolerance, commanded peaks and accelerations; the yaw rate is v tan(phi) / wheelbase.
+
+    The car starts rolling with the t = 0 speed at its start steering angle (:func:`_start_speed`):
+    the commands' first difference is from them (before the clip), not from rest."""
     steps, speed, steer = (np.array(column, float) for column in zip(*log.commands)) if log.commands else \
         (np.zeros(0),) * 3
     complete = spec.timing.total_steps // spec.timing.interval_steps
+    v0, phi0 = _start_speed(spec), float(spec.start[3])
     return drive_metrics(t=t, pose=pose, twin_pose=twin_pose, goal=spec.goal, command_t=steps * spec.timing.dt,
                          command_v=speed, command_w=speed * np.tan(steer) / robot.wheelbase,
                          period=spec.timing.period_steps * spec.timing.dt, track=robot.track,
                          interval_lengths=[spec.feedback.eps] * complete, tol_position=spec.tol_position,
-                         tol_heading=spec.tol_heading)
+                         tol_heading=spec.tol_heading, initial=(v0, v0 * math.tan(phi0) / robot.wheelbase))
 
 
 def _record(robot: Car, spec: _CarSpec, log: _CarLog, messages: list) -> CarRunRecord:
@@ -339,12 +343,16 @@ def run_car_loop(
     return _run(robot, spec, progress)
 
 
+def _start_speed(spec: _CarSpec) -> float:
+    """The car's speed command at t = 0 from the start, before the clip: v = u1(0) / cos(theta)."""
+    u = spec.feedback.gains(spec.start).chained.control(0.0)
+    return float(u[0] / math.cos(spec.start[2]))
+
+
 def _run(robot: Car, spec: _CarSpec, progress: bool) -> CarRunRecord:
     model = robot.model
     data = mujoco.MjData(model)
-    gains = spec.feedback.gains(spec.start)
-    u = gains.chained.control(0.0)
-    v0 = float(u[0] / math.cos(spec.start[2]))
+    v0 = _start_speed(spec)
     messages: list[str] = []
     bar = None
     if progress:

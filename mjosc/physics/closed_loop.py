@@ -114,14 +114,19 @@ def _spec(robot, *, start, goal, eps, duration, mode, gamma, branch, record_hz, 
         stepping=stepping, limits=limits)
 
 
-def _place(robot, model, data, spec: engine.RunSpec) -> None:
-    """Put the robot at the start, rolling with the t = 0 command (clipped)."""
+def _start_command(spec: engine.RunSpec) -> tuple[float, float]:
+    """Eq. S1's command (v, w) at t = 0 from the start, before the clip."""
     feedback = spec.feedback
     start_goal = to_goal_frame_unchecked(spec.start, spec.goal)
     x0 = pose_to_brockett_unchecked(spec.start, spec.goal)
     u0 = control_from_gains(0.0, feedback.gains(x0), feedback.eps, 2)
     across = start_goal[0] * math.sin(start_goal[2]) - start_goal[1] * math.cos(start_goal[2])
-    v0, w0, _ = robot.clip_command(u0[1] + across * u0[0], u0[0])
+    return u0[1] + across * u0[0], u0[0]
+
+
+def _place(robot, model, data, spec: engine.RunSpec) -> None:
+    """Put the robot at the start, rolling with the t = 0 command (clipped)."""
+    v0, w0, _ = robot.clip_command(*_start_command(spec))
     mujoco.mj_resetData(model, data)
     robot.set_pose(data, spec.start, v=float(v0), w=float(w0))
 
@@ -134,14 +139,18 @@ def _limits(robot, limits: str = "clip"):
 
 
 def _s1_drive(robot, spec: engine.RunSpec, log: engine.RobotLog, t, twin_pose) -> dict:
-    """:func:`drive_metrics` of an eq. S1 run: the commands at the segments' midpoints, the intervals run."""
+    """:func:`drive_metrics` of an eq. S1 run: the commands at the segments' midpoints, the intervals run.
+
+    The robot starts rolling with the t = 0 command (:func:`_place`): the commands' first
+    difference is from it (before the clip, as the commands are), not from rest."""
     plan, dt = spec.plan, spec.timing.dt
     ran = len(log.u1)
     lengths = np.bincount(plan.interval[:ran], weights=plan.length[:ran]) * dt if ran else np.zeros(0)
     return drive_metrics(t=t, pose=log.record_pose, twin_pose=twin_pose, goal=spec.goal,
                          command_t=(plan.start[:ran] + 0.5 * plan.length[:ran]) * dt, command_v=log.v,
                          command_w=log.u1, period=spec.timing.period_steps * dt, track=getattr(robot, "track", None),
-                         interval_lengths=lengths, tol_position=spec.tol_position, tol_heading=spec.tol_heading)
+                         interval_lengths=lengths, tol_position=spec.tol_position, tol_heading=spec.tol_heading,
+                         initial=_start_command(spec))
 
 
 def _record(robot, spec: engine.RunSpec, log: engine.RobotLog, messages: list, twin=None) -> RunRecord:

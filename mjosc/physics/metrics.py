@@ -12,7 +12,9 @@ record and the tables follow it).
   |v| + (track / 2) |w| (the faster wheel's rim speed; |v| for the disk);
 * ``peak_dv_dt``, ``peak_dw_dt``: the largest commanded accelerations, as
   differences between consecutive commands over the time between them,
-  starting from rest one control period before the first;
+  starting from the robot's initial (v, w) one control period before the first
+  (rest for the limit-aware loop; eq. S1 and the car start rolling with the
+  t = 0 command);
 * ``interval_lengths``: the sampling intervals the run started (s).
 """
 
@@ -75,18 +77,20 @@ def _time_to_tolerance(t, pose, goal, tol_position, tol_heading):
 
 
 def drive_metrics(*, t, pose, twin_pose, goal, command_t, command_v, command_w, period: float, track,
-                  interval_lengths, tol_position: float, tol_heading: float) -> dict:
+                  interval_lengths, tol_position: float, tol_heading: float, initial=(0.0, 0.0)) -> dict:
     """Time to tolerance (measured and predicted), commanded peaks and accelerations, interval lengths.
 
     t, pose, twin_pose (R, 3): the records (world frame); command_t, command_v,
     command_w: every command the controller gave and when (P,); period: the
-    control period (the first command follows rest one period earlier); track:
-    the wheels' distance (None: no wheels, the rim speed is |v|).
+    control period; initial: the (v, w) the robot was placed with, taken as the
+    command one period before the first (default rest); track: the wheels'
+    distance (None: no wheels, the rim speed is |v|).
     """
     command_v, command_w = np.asarray(command_v, float), np.asarray(command_w, float)
     times = np.concatenate([[command_t[0] - period], command_t]) if len(command_t) else np.zeros(1)
     gaps = np.diff(times)
-    dv, dw = (np.abs(np.diff(np.concatenate([[0.0], c]))) / gaps for c in (command_v, command_w))
+    dv, dw = (np.abs(np.diff(np.concatenate([[float(c0)], c]))) / gaps
+              for c0, c in zip(initial, (command_v, command_w)))
     half_track = 0.0 if track is None else 0.5 * float(track)
 
     def peak(values):

@@ -107,6 +107,14 @@ def test_realistic_car_tracks_its_twin_at_a_larger_eps():
     assert run.metrics["final_pose_error"]["position"] < 0.03
 
 
+def test_accelerations_start_from_the_rolling_start_not_from_rest():
+    # the car starts rolling with the t = 0 speed (3.56 m/s): from rest the first difference read
+    # 3.56 m/s / 2 ms = 1.8e3 m/s^2; within the first interval the speed changes about 26 m/s^2
+    m = run_car_loop("car", start=START, eps=2.0, duration=1.5).metrics
+    assert m["peak_v"] > 3.0
+    assert m["peak_dv_dt"] < 50.0 and m["peak_dw_dt"] < 20.0
+
+
 def test_bad_input():
     with pytest.raises(MjoscError, match="pi/2"):
         run_car_loop("car", start=(0.4, 0.3, 2.0), eps=2.0, duration=2.0)

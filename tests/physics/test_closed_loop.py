@@ -9,7 +9,7 @@ import pytest
 
 from mjosc.cli import main as cli_main
 from mjosc.errors import MjoscError
-from mjosc.physics.closed_loop import METRIC_KEYS, run_closed_loop
+from mjosc.physics.closed_loop import METRIC_KEYS, run_closed_loop, run_closed_loops
 from mjosc.unicycle.limits import choose_gamma_eps, kinematic_peaks
 from mjosc.physics.robots import PRESETS, ROBOTS, make_robot
 from mjosc.physics.robots.base import asset_path
@@ -153,6 +153,17 @@ def test_a_nonzero_goal_with_heading_wrapped_once():
     assert run.metrics["converged"]
     np.testing.assert_allclose(run.pose[-1, :2], goal[:2], atol=0.01)
     assert math.remainder(run.pose[-1, 2] - goal[2], 2 * math.pi) == pytest.approx(0.0, abs=0.02)
+
+
+def test_accelerations_start_from_the_rolling_start_not_from_rest():
+    # _place starts the disk rolling with the t = 0 command (|w| 2.08 rad/s): the first difference
+    # is from it, not from rest (which read 2.08 / 2 ms = 1042 rad/s^2); within the first interval
+    # the commands change at most about 16 /s^2 (measured 15.6 m/s^2, 16.2 rad/s^2)
+    single = run_closed_loop("disk", start=START, eps=1.0, duration=0.5)
+    batched = run_closed_loops("disk", starts=[START], eps=1.0, duration=0.5)[0]
+    for m in (single.metrics, batched.metrics):
+        assert m["peak_w"] > 2.0
+        assert m["peak_dv_dt"] < 20.0 and m["peak_dw_dt"] < 20.0
 
 
 def test_saturation_is_reported_and_commands_stay_within_limits():

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mjosc.errors import MjoscError
-from mjosc.physics.robots import CommandQueue, PoseSensing, make_robot
+from mjosc.physics.robots import ROBOTS, CommandQueue, PoseSensing, make_robot
 from mjosc.physics.robots.base import load_model
 
 
@@ -189,6 +189,16 @@ def test_bad_sensing_and_robot_options_raise():
         make_robot("diffdrive", friction=0.0)
     with pytest.raises(MjoscError, match="reset"):
         PoseSensing().measure(None, 0.0)
+
+
+@pytest.mark.parametrize("name", sorted(ROBOTS))
+def test_an_unknown_robot_option_is_named_with_the_valid_ones(name):
+    # the diff drive and the car pass **options on to Robot: their check walks the constructors
+    with pytest.raises(MjoscError, match=r"bogus is not an option of the \w+ robot \(its options: .*timestep"):
+        make_robot(name, bogus=1)
+    if name != "disk":
+        with pytest.raises(MjoscError, match=r"its options: chassis, .*friction"):
+            make_robot(name, bogus=1)
 
 
 def test_a_variant_replaces_one_preset_and_keeps_the_class():

@@ -20,6 +20,21 @@ ROBOTS = {"disk": RollingDisk, "diffdrive": DiffDrive, "car": Car}
 __all__ = ["ROBOTS", "PRESETS", "Robot", "RollingDisk", "DiffDrive", "Car", "CommandQueue", "PoseSensing", "make_robot"]
 
 
+def _option_names(cls) -> list[str]:
+    """The keyword options of a robot class (preset aside): its constructor's, then each base's that
+    the one before passes ``**options`` on to, up to :class:`Robot`, without ``cls.fixed_options``."""
+    names: list[str] = []
+    for klass in cls.__mro__:
+        if "__init__" not in vars(klass):
+            continue  # e.g. a variant's class: its base's constructor
+        parameters = inspect.signature(klass.__init__).parameters.values()
+        names += [p.name for p in parameters if p.name not in ("self", "preset", *names)
+                  and p.kind in (inspect.Parameter.KEYWORD_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)]
+        if klass is Robot or not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters):
+            break
+    return [name for name in names if name not in cls.fixed_options]
+
+
 def make_robot(name: str, *, preset: str = "ideal", **options) -> Robot:
     """Build the robot ``name`` ("disk", "diffdrive" or "car") with a preset and keyword options.
 
@@ -31,13 +46,11 @@ def make_robot(name: str, *, preset: str = "ideal", **options) -> Robot:
         raise MjoscError(f"unknown robot {name!r}; choose one of {', '.join(ROBOTS)}", parameters=("robot",))
     if preset not in PRESETS:
         raise MjoscError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}", parameters=("preset",))
-    accepted = inspect.signature(ROBOTS[name]).parameters
-    open_ended = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in accepted.values())
+    known = _option_names(ROBOTS[name])
     for option in options:
-        if option not in accepted and not open_ended:
-            known = ", ".join(p for p in accepted if p != "preset")
-            raise MjoscError(f"{option} is not an option of the {name} robot (its options: {known}); drop it",
-                             parameters=(option,))
+        if option not in known and option not in ROBOTS[name].fixed_options:  # those: the robot says why
+            raise MjoscError(f"{option} is not an option of the {name} robot (its options: {', '.join(known)}); "
+                             "drop it", parameters=(option,))
     try:
         return ROBOTS[name](preset=preset, **options)
     except TypeError as exc:

@@ -119,6 +119,8 @@ class Robot:
     name = "robot"
     scene_file = ""
     PRESET_TABLE: dict = {}
+    #: Options of :class:`Robot` that a robot sets itself (not options of ``make_robot``).
+    fixed_options: tuple = ()
 
     def __init__(self, *, preset: str = "ideal", timestep: float | None = None,
                  v_max: float | None = ..., w_max: float | None = ...,

@@ -72,6 +72,7 @@ class Car(Robot):
     """
 
     name = "car"
+    fixed_options = ("w_max",)  # no turn-rate command: it steers by angle
     title = "car"
     scene_file = "car/scene.xml"
     PRESET_TABLE = {

@@ -248,13 +248,13 @@ def _drive(robot: Car, spec: _CarSpec, log: _CarLog, t, pose, twin_pose) -> dict
     the commands' first difference is from them (before the clip), not from rest."""
     steps, speed, steer = (np.array(column, float) for column in zip(*log.commands)) if log.commands else \
         (np.zeros(0),) * 3
-    complete = spec.timing.total_steps // spec.timing.interval_steps
     v0, phi0 = _start_speed(spec), float(spec.start[3])
     return drive_metrics(t=t, pose=pose, twin_pose=twin_pose, goal=spec.goal, command_t=steps * spec.timing.dt,
                          command_v=speed, command_w=speed * np.tan(steer) / robot.wheelbase,
                          period=spec.timing.period_steps * spec.timing.dt, track=robot.track,
-                         interval_lengths=[spec.feedback.eps] * complete, tol_position=spec.tol_position,
-                         tol_heading=spec.tol_heading, initial=(v0, v0 * math.tan(phi0) / robot.wheelbase))
+                         interval_lengths=spec.plan.interval_lengths(len(log.saturated), spec.timing.dt),
+                         tol_position=spec.tol_position, tol_heading=spec.tol_heading,
+                         initial=(v0, v0 * math.tan(phi0) / robot.wheelbase))
 
 
 def _record(robot: Car, spec: _CarSpec, log: _CarLog, messages: list) -> CarRunRecord:

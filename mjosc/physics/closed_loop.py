@@ -145,12 +145,11 @@ def _s1_drive(robot, spec: engine.RunSpec, log: engine.RobotLog, t, twin_pose) -
     difference is from it (before the clip, as the commands are), not from rest."""
     plan, dt = spec.plan, spec.timing.dt
     ran = len(log.u1)
-    lengths = np.bincount(plan.interval[:ran], weights=plan.length[:ran]) * dt if ran else np.zeros(0)
     return drive_metrics(t=t, pose=log.record_pose, twin_pose=twin_pose, goal=spec.goal,
                          command_t=(plan.start[:ran] + 0.5 * plan.length[:ran]) * dt, command_v=log.v,
                          command_w=log.u1, period=spec.timing.period_steps * dt, track=getattr(robot, "track", None),
-                         interval_lengths=lengths, tol_position=spec.tol_position, tol_heading=spec.tol_heading,
-                         initial=_start_command(spec))
+                         interval_lengths=plan.interval_lengths(ran, dt), tol_position=spec.tol_position,
+                         tol_heading=spec.tol_heading, initial=_start_command(spec))
 
 
 def _record(robot, spec: engine.RunSpec, log: engine.RobotLog, messages: list, twin=None) -> RunRecord:

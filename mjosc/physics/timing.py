@@ -60,6 +60,11 @@ class SegmentPlan:
         """Whether both plans cut the run at the same steps (robots a batch can step together)."""
         return np.array_equal(self.start, other.start) and np.array_equal(self.length, other.length)
 
+    def interval_lengths(self, ran: int, dt: float) -> np.ndarray:
+        """The lengths (s) of the intervals that the first ``ran`` segments started: a last interval cut
+        short (by the run's end or a failure) as far as its segments ran, none after them."""
+        return np.bincount(self.interval[:ran], weights=self.length[:ran]) * dt if ran else np.zeros(0)
+
 
 def plan_timing(timestep: float, eps: float, duration: float, control_dt: float, record_hz: float) -> ControlTiming:
     """Steps per interval, run, period and record; MjoscError naming the value when they are not whole or too many."""

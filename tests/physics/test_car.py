@@ -13,6 +13,7 @@ from mjosc import systems
 from mjosc.cli import main
 from mjosc.errors import MjoscError
 from mjosc.physics.car_loop import CAR_METRIC_KEYS, car_twin_path, run_car_loop
+from mjosc.physics.closed_loop import run_closed_loop
 from mjosc.physics.robots import ROBOTS, make_robot
 from mjosc.physics.stepping import advance
 
@@ -113,6 +114,13 @@ def test_accelerations_start_from_the_rolling_start_not_from_rest():
     m = run_car_loop("car", start=START, eps=2.0, duration=1.5).metrics
     assert m["peak_v"] > 3.0
     assert m["peak_dv_dt"] < 50.0 and m["peak_dw_dt"] < 20.0
+    assert m["interval_lengths"] == [1.5]  # the interval started, as far as it ran
+
+
+def test_interval_lengths_list_a_last_interval_cut_short_as_the_disks_do():
+    car = run_car_loop("car", start=START, eps=1.0, duration=2.5).metrics["interval_lengths"]
+    disk = run_closed_loop("disk", start=START, eps=1.0, duration=2.5).metrics["interval_lengths"]
+    assert car == disk == [1.0, 1.0, 0.5]
 
 
 def test_bad_input():

@@ -61,7 +61,7 @@ class RobotLog:
 
     record_*: step, qpos, (x, y, world heading), (v, w) commanded and applied at the record
     instants (R, ...); u1, u2, v, saturated: per segment run (K,), v the commanded
-    forward speed; lateral, longitudinal: slip
+    forward speed (u2 None for :func:`run_stepper`, whose commands are (v, w)); lateral, longitudinal: slip
     at each segment's start; interval_x: measured Brockett state at each
     interval's start (and at the end, unless it failed); final_pose: (x, y, goal-frame heading).
     """
@@ -72,7 +72,7 @@ class RobotLog:
     record_command: np.ndarray
     record_applied: np.ndarray
     u1: np.ndarray
-    u2: np.ndarray
+    u2: np.ndarray | None
     saturated: np.ndarray
     lateral: np.ndarray
     longitudinal: np.ndarray
@@ -84,17 +84,28 @@ class RobotLog:
     v: np.ndarray | None = None
 
 
-def _finish(robot, log_rows, slip_rows, records, interval_x, final, numbers, failed):
-    """The log of one robot once its loop ended: lists of floats become arrays, sensordata rows slip."""
-    u1, u2, v, v_applied, w_applied = np.array(log_rows, float).reshape(-1, 5).T
+def _finish(robot, u1, u2, v, saturated, slip_rows, records, interval_x, final, numbers, failed) -> RobotLog:
+    """The log of one robot once its loop ended: per-segment columns, records as arrays, sensordata rows slip."""
     lateral, longitudinal = robot.slip_arrays(np.array(slip_rows, float).reshape(len(u1), -1))
     step, qpos, pose, commanded, applied = zip(*records)
     return RobotLog(record_step=np.array(step), record_qpos=np.array(qpos), record_pose=np.array(pose, float),
                     record_command=np.array(commanded, float), record_applied=np.array(applied, float),
-                    u1=u1, u2=u2, saturated=(v != v_applied) | (u1 != w_applied), lateral=np.asarray(lateral),
+                    u1=u1, u2=u2, saturated=saturated, lateral=np.asarray(lateral),
                     longitudinal=np.asarray(longitudinal), interval_x=np.array(interval_x, float).reshape(-1, 3),
                     final_pose=final[:3], final_x=final[3], warnings=warning_counts(numbers),
                     failure=None if failed is None else divergence_reason(numbers), v=v)
+
+
+def _end(data, counters, heading, records: list, failed, n_segments: int, spec: RunSpec, k: Kernel):
+    """After a one-robot loop: (failed, final), a reset in the last segment failing the run; unless
+    it failed, the final record appended (the last record's commands)."""
+    if failed is None and diverged_one(counters):
+        failed = n_segments
+    final = _final(data.sensordata.tolist(), heading, records[-1][2], failed is not None, k)
+    if failed is None:
+        records.append((spec.timing.total_steps, data.qpos.copy(), (final[0], final[1], final[2] + k.goal_heading),
+                        records[-1][3], records[-1][4]))
+    return failed, final
 
 
 def _final(sensors, heading, last_pose, failed, k: Kernel):
@@ -146,14 +157,12 @@ def run_periods(robot, model, data, spec: RunSpec, k: Kernel, *, progress=None) 
         slip_rows.append(row)
         log_rows.append((u1, u2, v, va, wa))
         advance(model, data, lengths[s])
-    if failed is None and diverged_one(counters):
-        failed = len(starts)
-    final = _final(sensordata.tolist(), heading, records[-1][2], failed is not None, k)
+    failed, final = _end(data, counters, heading, records, failed, len(starts), spec, k)
     if failed is None:
-        records.append((spec.timing.total_steps, qpos.copy(), (final[0], final[1], final[2] + gth),
-                        records[-1][3], records[-1][4]))
         interval_x.append(final[3])
-    return _finish(robot, log_rows, slip_rows, records, interval_x, final, numbers, failed)
+    u1, u2, v, v_applied, w_applied = np.array(log_rows, float).reshape(-1, 5).T
+    return _finish(robot, u1, u2, v, (v != v_applied) | (u1 != w_applied), slip_rows, records, interval_x, final,
+                   numbers, failed)
 
 
 def run_intervals(robot, model, data, spec: RunSpec, k: Kernel, vector: Kernel, *, progress=None) -> RobotLog:
@@ -443,13 +452,14 @@ def run_stepper(robot, model, data, spec: RunSpec, stepper, queue, k: Kernel, *,
     """
     dt, gth = spec.timing.dt, k.goal_heading
     qpos, numbers = data.qpos, data.warning.number
+    counters = memoryview(numbers)  # read as ints, as run_periods does
     cuts, lengths, period_start, record = (a.tolist() for a in stepper_cuts(spec.timing))
     log_rows, slip_rows, records, periods = [], [], [], []
     heading, failed = spec.heading0, None
     v = w = va = wa = 0.0
     saturated = False
     for s in range(len(cuts)):
-        if diverged(numbers):
+        if diverged_one(counters):
             failed = s
             break
         row = data.sensordata.tolist()
@@ -464,22 +474,10 @@ def run_stepper(robot, model, data, spec: RunSpec, stepper, queue, k: Kernel, *,
         if record[s]:
             records.append((cuts[s], qpos.copy(), (px, py, heading + gth), (v, w), (va, wa)))
         slip_rows.append(row)
-        log_rows.append((w, v - across * w, v, saturated))
+        log_rows.append((w, v, saturated))
         advance(model, data, lengths[s])
-    if failed is None and diverged(numbers):
-        failed = len(cuts)
-    final = _final(data.sensordata.tolist(), heading, records[-1][2], failed is not None, k)
-    if failed is None:
-        records.append((spec.timing.total_steps, qpos.copy(), (final[0], final[1], final[2] + gth),
-                        records[-1][3], records[-1][4]))
-    u1, u2, commanded_v, sat = np.array(log_rows, float).reshape(-1, 4).T
-    lateral, longitudinal = robot.slip_arrays(np.array(slip_rows, float).reshape(len(u1), -1))
-    step, qposes, pose, commanded, applied = zip(*records)
-    log = RobotLog(record_step=np.array(step), record_qpos=np.array(qposes), record_pose=np.array(pose, float),
-                   record_command=np.array(commanded, float), record_applied=np.array(applied, float),
-                   u1=u1, u2=u2, saturated=sat.astype(bool), lateral=np.asarray(lateral),
-                   longitudinal=np.asarray(longitudinal), interval_x=np.zeros((0, 3)), final_pose=final[:3],
-                   final_x=final[3], warnings=warning_counts(numbers),
-                   failure=None if failed is None else divergence_reason(numbers), v=commanded_v)
+    failed, final = _end(data, counters, heading, records, failed, len(cuts), spec, k)
+    u1, commanded_v, sat = np.array(log_rows, float).reshape(-1, 3).T
+    log = _finish(robot, u1, None, commanded_v, sat.astype(bool), slip_rows, records, (), final, numbers, failed)
     period_t, period_v, period_w = np.array(periods, float).reshape(-1, 3).T
     return log, StepperLog(period_t=period_t, period_v=period_v, period_w=period_w)

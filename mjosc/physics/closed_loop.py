@@ -38,7 +38,6 @@ from mjosc.physics.robots.base import MODEL_PARAMS, apply_model_params
 from mjosc.physics.stepping import check_representable, mujoco_warnings_to
 from mjosc.physics.timing import plan_timing, segment_plan
 from mjosc.physics.twin import interval_prediction_errors, make_feedback, twin_path
-from mjosc.theory.design import check_eps
 from mjosc.theory.feedback import check_mode, control_from_gains
 from mjosc.unicycle.coords import (from_goal_frame_unchecked, pose_to_brockett_unchecked, to_goal_frame_unchecked,
                                    wrap_angle)
@@ -99,10 +98,8 @@ def _spec(robot, *, start, goal, eps, duration, mode, gamma, branch, record_hz, 
     check_representable(goal, "goal")
     control_dt = robot.control_dt if control_dt is None else positive_number(control_dt, "control_dt")
     period = max(1, round(control_dt / robot.timestep)) * robot.timestep
-    timing = plan_timing(robot.timestep, period if fit or eps is None else eps,
+    timing = plan_timing(robot.timestep, period if fit else eps,  # eps is given unless fit
                          positive_number(duration, "duration"), control_dt, positive_number(record_hz, "record_hz"))
-    if eps is not None and not fit:
-        eps = check_eps(eps)
     start_goal = to_goal_frame_unchecked(start, goal)
     start_goal[2] = wrap_angle(start_goal[2])  # wrapped once relative to the goal, then followed continuously
     return engine.RunSpec(

@@ -12,7 +12,7 @@ for the period (see :mod:`mjosc.physics.timing` for the time plan and
 * :func:`run_closed_loops`: N robots of one kind, each with its own start, goal,
   eps, gamma, mode and model parameters, stepped together in
   ``mujoco.batch.Batch`` threads; a list of N records, each equal (to 1e-9) to
-  the single run of the same parameters.
+  the single run of the same parameters and limits (eq. S1: "clip" or "off").
 """
 
 from __future__ import annotations
@@ -337,16 +337,19 @@ def run_closed_loops(
     starts: (N, 3) world poses; goals: one pose or (N, 3); eps, gamma, mode, branch and
     model_params: one value for all or one per robot; nthread: the batch's threads (0: all CPUs).
     The other options are :func:`run_closed_loop`'s, shared.  Returns the N records in
-    the order of ``starts``; robot i's equals ``run_closed_loop`` with its parameters (to
-    1e-9).  A robot MuJoCo resets is failed in its own record while the others go on.
-    Robots whose segments are cut at different steps (eps not a multiple of the control
-    period) run in separate batches.  Batches run eq. S1: limits "clip" (default) or "off";
-    the limit-aware design ("fit") runs one robot at a time (:func:`run_closed_loop`).
+    the order of ``starts``; robot i's equals ``run_closed_loop`` with its parameters and
+    the same ``limits`` (to 1e-9; pass ``limits="clip"`` to run_closed_loop explicitly on a
+    robot with limits, where its default is "fit").  A robot MuJoCo resets is failed in
+    its own record while the others go on.  Robots whose segments are cut at different
+    steps (eps not a multiple of the control period) run in separate batches.  Batches
+    run eq. S1: limits "clip" (default) or "off"; the limit-aware design ("fit") runs one
+    robot at a time (:func:`run_closed_loop`).
     """
     robot = _robot(robot_or_name, preset, robot_options)
-    if limits not in ("clip", "off"):
-        raise MjoscError(f"run_closed_loops runs eq. S1: limits 'clip' or 'off', got {limits!r}; "
-                         "run the limit-aware design with run_closed_loop")
+    limits = check_limits(limits, robot)  # unknown names: the list of modes
+    if limits == "fit":
+        raise MjoscError("batched runs are eq. S1: limits 'clip' or 'off'; run the limit-aware design "
+                         "(limits 'fit') one robot at a time with run_closed_loop", parameters=("limits",))
     starts = np.asarray(starts, float)
     if starts.ndim != 2 or starts.shape[1] != 3 or len(starts) < 1:
         raise MjoscError(f"starts must be an (N, 3) array of poses, got shape {starts.shape}")

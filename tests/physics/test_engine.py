@@ -208,6 +208,10 @@ def test_bad_batch_inputs_raise_before_any_run():
         run_closed_loops("disk", starts=[1.0, 2.0, 3.0], eps=0.5, duration=1.0)
     with pytest.raises(MjoscError, match="friction"):
         run_closed_loops("disk", starts=STARTS, eps=0.5, duration=1.0, model_params={"friction": -1})
+    with pytest.raises(MjoscError, match="batched runs are eq. S1: limits 'clip' or 'off'"):
+        run_closed_loops("diffdrive", preset="realistic", starts=STARTS, eps=2.0, duration=1.0, limits="fit")
+    with pytest.raises(MjoscError, match="unknown limits 'clipped'; choose one of fit, clip, off"):
+        run_closed_loops("disk", starts=STARTS, eps=0.5, duration=1.0, limits="clipped")
     with pytest.raises(MjoscError, match="model parameter"):
         run_closed_loop("disk", start=STARTS[0], eps=0.5, duration=1.0, model_params={"damping": 1})
     with pytest.raises(MjoscError, match="too far out"):

@@ -276,11 +276,16 @@ class Robot:
         """Lateral (N,) and longitudinal (N,) or (N, wheels) contact slip (m/s) from sensordata rows."""
         raise MjoscError(f"{type(self).__name__} does not measure slip")
 
-    def slip(self, data: mujoco.MjData) -> tuple[float, float]:
-        """(lateral, longitudinal) slip now; longitudinal is the largest wheel's (signed)."""
-        lat, lon = self.slip_arrays(np.asarray(data.sensordata)[None])
+    def _slip_of_row(self, row: np.ndarray) -> tuple[float, float]:
+        """(lateral, longitudinal) slip of one sensordata row (1, nsensordata); longitudinal is the
+        largest wheel's (signed), the first one on a tie."""
+        lat, lon = self.slip_arrays(row)
         lon = np.atleast_1d(np.asarray(lon)[0])
         return float(lat[0]), float(lon[int(np.argmax(np.abs(lon)))])
+
+    def slip(self, data: mujoco.MjData) -> tuple[float, float]:
+        """(lateral, longitudinal) slip now; longitudinal is the largest wheel's (signed)."""
+        return self._slip_of_row(np.asarray(data.sensordata)[None])
 
     def slip_from_readings(self, sensors: list) -> tuple[float, float]:
         """:meth:`slip`'s numbers from sensordata as a list (``data.sensordata.tolist()``): one robot's hot loop.
@@ -288,9 +293,7 @@ class Robot:
         This fallback goes through :meth:`slip_arrays`; the robots override it with the same
         arithmetic on floats.
         """
-        lat, lon = self.slip_arrays(np.array(sensors, float)[None])
-        lon = np.atleast_1d(np.asarray(lon)[0])
-        return float(lat[0]), float(lon[int(np.argmax(np.abs(lon)))])
+        return self._slip_of_row(np.array(sensors, float)[None])
 
     def travel(self, data: mujoco.MjData) -> float:  # pragma: no cover - abstract
         """Distance rolled so far by the axle midpoint according to the wheel encoders (m)."""

@@ -128,7 +128,7 @@ def _loop_commands(robot, args) -> list:
 
     engine.advance = capture
     try:
-        run_closed_loop(robot, start=START, eps=args.eps, duration=args.duration)
+        run_closed_loop(robot, start=START, eps=args.eps, duration=args.duration, limits="clip")
     finally:
         engine.advance = real
     return periods
@@ -156,8 +156,11 @@ def single_table(robot, args) -> None:
 
     runs = {"replay": replay, "held": held}
     for stepping in ("period", "interval"):
+        # eq. S1 on every preset (limits "clip", as the batch runs; the realistic presets' default is the
+        # limit-aware design, which stepping interval refuses)
         runs[stepping] = lambda stepping=stepping: run_closed_loop(robot, start=START, eps=args.eps,
-                                                                   duration=args.duration, stepping=stepping)
+                                                                   duration=args.duration, stepping=stepping,
+                                                                   limits="clip")
     # one run lasts a fraction of a second: 3 pairs per --repeat, so that a load spike moves the median less
     times, cpu = _timed_both(runs, 3 * args.repeat)
     print(f"one robot, {steps} steps, bare mj_step {steps / statistics.median(times['replay']):.0f} steps/s "

@@ -81,7 +81,7 @@ def fit_eq_s1(robot, start, goal, *, eps, gamma, limits, branch) -> tuple[float,
     try:
         choice = choose_gamma_eps(start, goal, v_max=robot.v_max, w_max=robot.w_max, branch=branch or "min")
     except MjoscError as exc:
-        reason = str(exc).split("; raise eps_max")[0]
+        reason = getattr(exc, "reason", str(exc))  # no eps fits: the reason without choose_gamma_eps's fix
         raise MjoscError(f"fit_limits: {reason}; give a start closer to goal, or eps and gamma yourself "
                          "(without fit_limits)", parameters=("fit_limits", "start", "goal", "eps", "gamma")) from None
     return choice.eps, choice.gamma, limits or "clip"

@@ -270,7 +270,8 @@ def choose_gamma_eps(start, goal=(0.0, 0.0, 0.0), *, v_max: float, w_max: float,
         if v <= margin * v_max and w <= margin * w_max:
             return GammaEpsChoice(gamma=gamma, eps=e, v_peak=v, w_peak=w, contraction=contraction)
         eps *= growth
-    raise MjoscError(
-        f"no eps up to {eps_max:g} s keeps the predicted peaks from {start.tolist()} within {margin:g} x "
-        f"(v_max = {v_max:g} m/s, w_max = {w_max:g} rad/s) at contraction {contraction:g}; raise eps_max or the limits"
-    )
+    reason = (f"no eps up to {eps_max:g} s keeps the predicted peaks from {start.tolist()} within {margin:g} x "
+              f"(v_max = {v_max:g} m/s, w_max = {w_max:g} rad/s) at contraction {contraction:g}")
+    error = MjoscError(f"{reason}; raise eps_max or the limits")
+    error.reason = reason  # without the fix, for callers that offer their own (fit_limits)
+    raise error

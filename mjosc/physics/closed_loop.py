@@ -12,7 +12,7 @@ for the period (see :mod:`mjosc.physics.timing` for the time plan and
 * :func:`run_closed_loops`: N robots of one kind, each with its own start, goal,
   eps, gamma, mode and model parameters, stepped together in
   ``mujoco.batch.Batch`` threads; a list of N records, each equal (to 1e-9) to
-  the single run of the same parameters.
+  the single run of the same parameters and limits (eq. S1: "clip" or "off").
 """
 
 from __future__ import annotations
@@ -38,7 +38,6 @@ from mjosc.physics.robots.base import MODEL_PARAMS, apply_model_params
 from mjosc.physics.stepping import check_representable, mujoco_warnings_to
 from mjosc.physics.timing import plan_timing, segment_plan
 from mjosc.physics.twin import interval_prediction_errors, make_feedback, twin_path
-from mjosc.theory.design import check_eps
 from mjosc.theory.feedback import check_mode, control_from_gains
 from mjosc.unicycle.coords import (from_goal_frame_unchecked, pose_to_brockett_unchecked, to_goal_frame_unchecked,
                                    wrap_angle)
@@ -99,10 +98,8 @@ def _spec(robot, *, start, goal, eps, duration, mode, gamma, branch, record_hz, 
     check_representable(goal, "goal")
     control_dt = robot.control_dt if control_dt is None else positive_number(control_dt, "control_dt")
     period = max(1, round(control_dt / robot.timestep)) * robot.timestep
-    timing = plan_timing(robot.timestep, period if fit or eps is None else eps,
+    timing = plan_timing(robot.timestep, period if fit else eps,  # eps is given unless fit
                          positive_number(duration, "duration"), control_dt, positive_number(record_hz, "record_hz"))
-    if eps is not None and not fit:
-        eps = check_eps(eps)
     start_goal = to_goal_frame_unchecked(start, goal)
     start_goal[2] = wrap_angle(start_goal[2])  # wrapped once relative to the goal, then followed continuously
     return engine.RunSpec(
@@ -114,14 +111,19 @@ def _spec(robot, *, start, goal, eps, duration, mode, gamma, branch, record_hz, 
         stepping=stepping, limits=limits)
 
 
-def _place(robot, model, data, spec: engine.RunSpec) -> None:
-    """Put the robot at the start, rolling with the t = 0 command (clipped)."""
+def _start_command(spec: engine.RunSpec) -> tuple[float, float]:
+    """Eq. S1's command (v, w) at t = 0 from the start, before the clip."""
     feedback = spec.feedback
     start_goal = to_goal_frame_unchecked(spec.start, spec.goal)
     x0 = pose_to_brockett_unchecked(spec.start, spec.goal)
     u0 = control_from_gains(0.0, feedback.gains(x0), feedback.eps, 2)
     across = start_goal[0] * math.sin(start_goal[2]) - start_goal[1] * math.cos(start_goal[2])
-    v0, w0, _ = robot.clip_command(u0[1] + across * u0[0], u0[0])
+    return u0[1] + across * u0[0], u0[0]
+
+
+def _place(robot, model, data, spec: engine.RunSpec) -> None:
+    """Put the robot at the start, rolling with the t = 0 command (clipped)."""
+    v0, w0, _ = robot.clip_command(*_start_command(spec))
     mujoco.mj_resetData(model, data)
     robot.set_pose(data, spec.start, v=float(v0), w=float(w0))
 
@@ -134,14 +136,17 @@ def _limits(robot, limits: str = "clip"):
 
 
 def _s1_drive(robot, spec: engine.RunSpec, log: engine.RobotLog, t, twin_pose) -> dict:
-    """:func:`drive_metrics` of an eq. S1 run: the commands at the segments' midpoints, the intervals run."""
+    """:func:`drive_metrics` of an eq. S1 run: the commands at the segments' midpoints, the intervals run.
+
+    The robot starts rolling with the t = 0 command (:func:`_place`): the commands' first
+    difference is from it (before the clip, as the commands are), not from rest."""
     plan, dt = spec.plan, spec.timing.dt
     ran = len(log.u1)
-    lengths = np.bincount(plan.interval[:ran], weights=plan.length[:ran]) * dt if ran else np.zeros(0)
     return drive_metrics(t=t, pose=log.record_pose, twin_pose=twin_pose, goal=spec.goal,
                          command_t=(plan.start[:ran] + 0.5 * plan.length[:ran]) * dt, command_v=log.v,
                          command_w=log.u1, period=spec.timing.period_steps * dt, track=getattr(robot, "track", None),
-                         interval_lengths=lengths, tol_position=spec.tol_position, tol_heading=spec.tol_heading)
+                         interval_lengths=plan.interval_lengths(ran, dt), tol_position=spec.tol_position,
+                         tol_heading=spec.tol_heading, initial=_start_command(spec))
 
 
 def _record(robot, spec: engine.RunSpec, log: engine.RobotLog, messages: list, twin=None) -> RunRecord:
@@ -332,16 +337,19 @@ def run_closed_loops(
     starts: (N, 3) world poses; goals: one pose or (N, 3); eps, gamma, mode, branch and
     model_params: one value for all or one per robot; nthread: the batch's threads (0: all CPUs).
     The other options are :func:`run_closed_loop`'s, shared.  Returns the N records in
-    the order of ``starts``; robot i's equals ``run_closed_loop`` with its parameters (to
-    1e-9).  A robot MuJoCo resets is failed in its own record while the others go on.
-    Robots whose segments are cut at different steps (eps not a multiple of the control
-    period) run in separate batches.  Batches run eq. S1: limits "clip" (default) or "off";
-    the limit-aware design ("fit") runs one robot at a time (:func:`run_closed_loop`).
+    the order of ``starts``; robot i's equals ``run_closed_loop`` with its parameters and
+    the same ``limits`` (to 1e-9; pass ``limits="clip"`` to run_closed_loop explicitly on a
+    robot with limits, where its default is "fit").  A robot MuJoCo resets is failed in
+    its own record while the others go on.  Robots whose segments are cut at different
+    steps (eps not a multiple of the control period) run in separate batches.  Batches
+    run eq. S1: limits "clip" (default) or "off"; the limit-aware design ("fit") runs one
+    robot at a time (:func:`run_closed_loop`).
     """
     robot = _robot(robot_or_name, preset, robot_options)
-    if limits not in ("clip", "off"):
-        raise MjoscError(f"run_closed_loops runs eq. S1: limits 'clip' or 'off', got {limits!r}; "
-                         "run the limit-aware design with run_closed_loop")
+    limits = check_limits(limits, robot)  # unknown names: the list of modes
+    if limits == "fit":
+        raise MjoscError("batched runs are eq. S1: limits 'clip' or 'off'; run the limit-aware design "
+                         "(limits 'fit') one robot at a time with run_closed_loop", parameters=("limits",))
     starts = np.asarray(starts, float)
     if starts.ndim != 2 or starts.shape[1] != 3 or len(starts) < 1:
         raise MjoscError(f"starts must be an (N, 3) array of poses, got shape {starts.shape}")

@@ -20,7 +20,7 @@ commands queued, at rest after a reset.  Rendering and pose sensing
 | argument | default | meaning |
 |---|---|---|
 | num_envs | | robots in the batch |
-| max_episode_steps | None | truncate after this many steps (``make_vec`` passes the id's, 1000) |
+| max_episode_steps | None | truncate after this many steps (``make_vec`` passes the id's, 1000); the env's own ``episode_steps`` (DiffDrive-v0's) ends episodes too, whichever comes first |
 | autoreset_mode | NEXT_STEP | ``AutoresetMode.NEXT_STEP`` or ``DISABLED`` |
 | nthread | 0 | batch threads (0: all CPUs) |
 | other keywords | | as the single env (preset, frame_skip, goal, eps, ...) |
@@ -293,6 +293,10 @@ class RobotVectorEnv(gym.vector.VectorEnv):
         self._held = held if every else np.where(stepping, held, self._held)
         terminated = inside & (self._held >= hold - 1e-9) & ~failed
         truncated = failed.copy()
+        if self.template.episode_steps is not None:  # the env's own episode end (DiffDrive-v0's), as RobotEnv.step
+            ended = self._steps >= self.template.episode_steps
+            truncated |= ended
+            terminated &= ~ended
         if self.max_episode_steps is not None:
             truncated |= self._elapsed >= self.max_episode_steps  # gymnasium's TimeLimit
         if not every:

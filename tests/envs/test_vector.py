@@ -116,3 +116,16 @@ def test_a_masked_reset_matches_sync_with_dict_valued_infos():
     assert info_b["drive_limits"]["_track"].tolist() == mask.tolist()
     batched.close()
     synced.close()
+
+
+def test_diffdrive_ends_episodes_at_its_episode_steps():
+    # DiffDrive-v0 has no TimeLimit (the env ends its episodes): the batched env truncates there too
+    assert _compare("mjosc/DiffDrive-v0", 14, preset="realistic", latency_periods=0, episode_steps=4) >= 9
+    # a success on the env's last step is a truncation, never a termination (RobotEnv.step)
+    assert _compare("mjosc/DiffDrive-v0", 5, preset="ideal", episode_steps=2, hold_time=0.0, tol_position=10.0,
+                    tol_heading=4.0) >= 6
+    envs = gym.make_vec("mjosc/DiffDrive-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    envs.reset(seed=0)
+    ends = [envs.step(np.zeros((2, 2)))[3].any() for _ in range(1000)]
+    envs.close()
+    assert ends.index(True) == 999  # the ideal preset's 1000 steps

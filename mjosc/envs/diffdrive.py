@@ -100,11 +100,12 @@ class DiffDriveEnv(RobotEnv):
             "wheel_speed_max": robot.wheel_speed_max, "track": robot.track,
             "linear_acceleration_max": robot.accel_max, "angular_acceleration_max": robot.alpha_max}
 
-    def _drive_info(self, extra: dict) -> dict:
+    def _drive_info(self, extra: dict, steps: int) -> dict:
+        """The DiffDrive keys of ``info``; ``steps``: the step count of the state sensed (its time, steps * dt)."""
         extra["drive_limits"] = None if self.drive_limits is None else dict(self.drive_limits)  # the caller's copy
         extra["latency_periods"] = self.latency_periods
         if self.robot.sensing is not None:
-            x, y, th = self.robot.measure_pose(self.data, self.time)
+            x, y, th = self.robot.measure_pose(self.data, steps * self.dt)
             extra["measured_pose"] = np.array([x, y, self._measured_unwrap(th)])
         return extra
 
@@ -115,11 +116,11 @@ class DiffDriveEnv(RobotEnv):
             self.robot.sensing.seed = int(self.np_random.integers(2**31))  # fresh noise per episode
             self.robot.reset_sensing(self.data)
             self._measured_unwrap = coords.HeadingUnwrapper(self.goal[2])
-        return self._drive_info(extra)
+        return self._drive_info(extra, 0)
 
     def _advance(self, v, w):
         # the command given latency_periods steps ago reaches the wheels now
         self._pending.append((v, w))
         v_now, w_now = self._pending.popleft()
         pose, extra = super()._advance(v_now, w_now)
-        return pose, self._drive_info(extra)
+        return pose, self._drive_info(extra, self._steps + 1)  # the base counts this step after _advance

@@ -46,6 +46,22 @@ def test_a_command_reaches_the_wheels_latency_periods_steps_later():
     assert applied[:2] == [0.0, 0.0] and applied[2] == pytest.approx(0.5 * 0.22)
 
 
+def test_odometry_integrates_the_gyro_over_each_step_it_measures():
+    # exact odometry (no bias, no noise): each step's heading is the trapezoid of the yaw rates at its two ends
+    # over dt (measured at the time after the step, not one step late over dt = 0)
+    env = gymnasium.make("mjosc/DiffDrive-v0", chassis="planar",
+                         sensing={"kind": "odometry", "gyro_bias": 0.0, "gyro_noise": 0.0}).unwrapped
+    env.reset(seed=0, options={"start": (0.0, 0.0, 0.0)})
+    rate, heading = env.robot.read_yaw_rate(env.data), 0.0
+    for _ in range(4):
+        info = env.step([0.0, 0.5])[4]
+        now = env.robot.read_yaw_rate(env.data)
+        heading += 0.5 * (rate + now) * env.dt
+        rate = now
+        assert info["measured_pose"][2] == pytest.approx(heading, abs=1e-12)
+    assert info["pose"][2] - info["measured_pose"][2] < 0.03  # the first step's trapezoid from rest
+
+
 def test_pose_noise_enters_the_observation_while_info_keeps_the_true_pose():
     env = make(sensing={"noise_position": 0.01, "noise_heading": 0.01})
     obs, info = env.reset(seed=4)

@@ -61,12 +61,12 @@ class ReferenceStepper:
                 "twin_pose_error": math.sqrt(position * position + heading * heading),
                 "twin_deviation": math.hypot(self.pose[0] - tx, self.pose[1] - ty), "preset": env.preset}
 
-    def _drive_info(self, extra):
+    def _drive_info(self, extra, steps):
         env = self.env
         extra["drive_limits"] = None if env.drive_limits is None else dict(env.drive_limits)
         extra["latency_periods"] = env.latency_periods
         if env.robot.sensing is not None:
-            x, y, th = env.robot.measure_pose(env.data, self.steps * env.dt)
+            x, y, th = env.robot.measure_pose(env.data, steps * env.dt)  # the time of the state measured
             extra["measured_pose"] = np.array([x, y, self.measured_unwrap(th)])
         return extra
 
@@ -117,7 +117,7 @@ class ReferenceStepper:
                 env.robot.sensing.seed = int(env.np_random.integers(2**31))
                 env.robot.reset_sensing(env.data)
                 self.measured_unwrap = coords.HeadingUnwrapper(env.goal[2])
-            extra = self._drive_info(extra)
+            extra = self._drive_info(extra, 0)
         return self._observe(self.pose, extra)
 
     def _advance(self, v, w):
@@ -137,7 +137,7 @@ class ReferenceStepper:
         self.pose = pose
         extra = self._physics_info()
         extra.update(v_applied=v_applied, w_applied=w_applied, robot_saturated=saturated, diverged=failed)
-        return pose, self._drive_info(extra) if self.diffdrive else extra
+        return pose, self._drive_info(extra, self.steps + 1) if self.diffdrive else extra
 
     def step(self, action):
         env = self.env

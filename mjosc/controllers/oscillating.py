@@ -26,19 +26,16 @@ class LimitedParking:
     def __init__(self, limits: DiffDriveLimits, margin: float, replan_distance: float, plan_options: dict):
         self.controller = ParkingController((0.0, 0.0, 0.0), limits, margin=margin, plan_options=plan_options)
         self.replan_distance = replan_distance
-        self.plans = 0
 
     def act(self, obs, info):
         t, dt = info_time(info)
+        # the command acts latency_periods steps from now, for one step: evaluate at that step's middle
+        t_command = t + (int(info.get("latency_periods", 0)) + 0.5) * dt
         pose = goal_frame_pose(obs)  # the goal frame: the controller's goal is the origin
         controller = self.controller
-        after_plan = controller.plan is not None and controller._index >= len(controller.plan.intervals)
-        if after_plan and t >= controller._end - 1e-9 and math.hypot(pose[0], pose[1]) > self.replan_distance:
+        if controller.plan_finished(t_command) and math.hypot(pose[0], pose[1]) > self.replan_distance:
             controller.reset()  # the plan ended far from the goal: plan again from here
-        if controller.plan is None:
-            self.plans += 1
-        # the command acts latency_periods steps from now, for one step: evaluate at that step's middle
-        v, w = controller.command(t + (int(info.get("latency_periods", 0)) + 0.5) * dt, pose)
+        v, w = controller.command(t_command, pose)
         return normalize(v, w, info)
 
 

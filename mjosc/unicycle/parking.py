@@ -516,6 +516,11 @@ class ParkingController:
         """The plan's predicted time to tolerance from the first command's time (inf before planning)."""
         return math.inf if self.plan is None else self.plan.predicted_time
 
+    def plan_finished(self, t: float) -> bool:
+        """Whether the plan has run out by time t: its intervals are done and so is the interval after them,
+        steering to the goal (a :meth:`command` at t would start another such interval); False before planning."""
+        return self.plan is not None and self._index >= len(self.plan.intervals) and t >= self._end - 1e-9
+
     def command(self, t: float, pose) -> tuple:
         """(v, w) at time t for the measured world pose (x, y, heading; heading wrapped or not)."""
         t = float(t)

@@ -102,6 +102,22 @@ def test_the_limit_aware_oscillating_law_parks_within_the_rim_limit():
     assert rim <= 0.22 + 1e-9 and saturation < 0.02
 
 
+def test_the_oscillating_law_plans_again_when_its_plan_ends_far_from_the_goal():
+    # a robot held still 0.58 m from the goal, with the realistic preset's command latency: once the plan (5.2 s)
+    # and the interval steering to the goal after it (30.5 s, within the limits) have run out, it plans anew
+    env = make()
+    obs, info = env.reset(seed=0, options={"start": (0.5, -0.3, 0.4)})
+    controller = make_controller("oscillating")
+    controller.reset(obs, info)
+    plans = []
+    for step in range(int(37.0 / env.dt)):
+        controller.act(obs, {**info, "time": step * env.dt})
+        plan = controller._parking.controller.plan
+        if not plans or plan is not plans[-1]:
+            plans.append(plan)
+    assert len(plans) == 2
+
+
 def test_polar_with_the_limit_gains_parks_and_keeps_its_arc_within_the_rim_limit():
     outcome, saturation, rim = _episode("polar", START, 600)  # 20.4 s
     assert outcome.success and rim <= 0.22 + 1e-9 and saturation < 0.05

@@ -28,6 +28,22 @@ def require_rl():
     return stable_baselines3
 
 
+def _existing(path: Path) -> Path:
+    if not path.is_file():
+        raise MjoscError(
+            f"PPO policy {str(path)!r} not found; train one with scripts/train_ppo.py "
+            "or pass the saved .zip (--ppo-policy PATH)"
+        )
+    return path
+
+
+def _load(path: Path):
+    model = require_rl().PPO.load(str(path), device="cpu")
+    if getattr(model.policy, "squash_output", False):
+        raise MjoscError(f"PPO policy {str(path)!r} squashes its actions; mjosc expects a Gaussian MlpPolicy")
+    return model
+
+
 def torch_no_grad():
     import torch
 
@@ -53,25 +69,23 @@ class PPOController(Controller):
 
     def __init__(self, *, policy: str | Path | None = None):
         self._explicit = policy is not None
-        self._models: dict = {}
-        self._load(Path(policy).resolve() if policy is not None else DEFAULT_POLICY)
+        self._models: dict = {}  # the policies loaded, by path: each loaded once, when first used
+        self.path = _existing(Path(policy).resolve() if policy is not None else DEFAULT_POLICY)
+        require_rl()  # a missing extra is reported here, not at the first reset
+        if self._explicit:
+            self.model  # noqa: B018 - a given policy is loaded (and checked) now; the shipped ones at reset
 
-    def _load(self, path: Path) -> None:
-        if path not in self._models:
-            if not path.is_file():
-                raise MjoscError(
-                    f"PPO policy {str(path)!r} not found; train one with scripts/train_ppo.py "
-                    "or pass the saved .zip (--ppo-policy PATH)"
-                )
-            model = require_rl().PPO.load(str(path), device="cpu")
-            if getattr(model.policy, "squash_output", False):
-                raise MjoscError(f"PPO policy {str(path)!r} squashes its actions; mjosc expects a Gaussian MlpPolicy")
-            self._models[path] = model
-        self.path, self.model = path, self._models[path]
+    @property
+    def model(self):
+        """The Stable-Baselines3 model of ``self.path`` (loaded on first use)."""
+        model = self._models.get(self.path)
+        if model is None:
+            model = self._models[self.path] = _load(self.path)
+        return model
 
     def reset(self, obs, info) -> None:
         if not self._explicit:  # the shipped policy that matches the env
-            self._load(DIFFDRIVE_POLICY if info.get("drive_limits") else DEFAULT_POLICY)
+            self.path = _existing(DIFFDRIVE_POLICY if info.get("drive_limits") else DEFAULT_POLICY)
 
     def act(self, obs, info):
         # SB3 clips the Gaussian mean to the Box only when it steps an env itself; here the

@@ -139,3 +139,20 @@ def test_the_ppo_controller_picks_the_policy_of_the_env():
     controller.reset(obs, info)
     assert controller.path == DEFAULT_POLICY
     assert math.isfinite(float(controller.act(obs, info)[0]))
+
+
+def test_the_ppo_controller_loads_only_the_policy_it_uses(monkeypatch):
+    # without a policy given, nothing is loaded until reset picks the env's: one load, on DiffDrive its policy
+    from mjosc.controllers import ppo
+
+    loads = []
+    monkeypatch.setattr(ppo, "require_rl", lambda: None)
+    monkeypatch.setattr(ppo, "_load", lambda path: loads.append(path) or object())
+    controller = make_controller("ppo")
+    assert loads == []
+    obs, info = make().reset(seed=0)
+    controller.reset(obs, info)
+    controller.model
+    controller.reset(obs, info)
+    controller.model
+    assert loads == [ppo.DIFFDRIVE_POLICY]

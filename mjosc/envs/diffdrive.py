@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import collections
+import dataclasses
 
 import numpy as np
 
@@ -55,9 +56,10 @@ class DiffDriveEnv(RobotEnv):
 
     ## Info
     As :class:`mjosc.envs.rolling_disk.RollingDiskEnv`: slip, saturation, the twin's state; also
-    ``drive_limits`` (dict of :class:`mjosc.unicycle.limits.DiffDriveLimits` fields, or None for the
-    ideal preset), ``latency_periods``.  ``v``, ``w`` and ``saturated`` describe the command that
-    reached the wheels this step (the one given ``latency_periods`` steps earlier).
+    ``drive_limits`` (dict of :class:`mjosc.unicycle.limits.DiffDriveLimits` fields,
+    :func:`mjosc.physics.limit_aware.robot_limits` of the robot, or None for the ideal preset),
+    ``latency_periods``.  ``v``, ``w`` and ``saturated`` describe the command that reached the wheels
+    this step (the one given ``latency_periods`` steps earlier).
 
     ## Arguments
     | argument | default | meaning |
@@ -95,10 +97,13 @@ class DiffDriveEnv(RobotEnv):
         if sensing is not None and not isinstance(sensing, dict):
             raise MjoscError(f"sensing must be None or a dict of PoseSensing options, got {sensing!r}")
         self.robot.sensing = None if sensing is None else PoseSensing(**sensing)
-        robot = self.robot
-        self.drive_limits = None if robot.wheel_speed_max is None else {
-            "wheel_speed_max": robot.wheel_speed_max, "track": robot.track,
-            "linear_acceleration_max": robot.accel_max, "angular_acceleration_max": robot.alpha_max}
+        self.drive_limits = None  # the controllers' drive_limits always carry a rim limit
+        if self.robot.wheel_speed_max is not None:
+            # imported here: limit_aware brings scipy.optimize (about 1.5 s), which an env without limits never needs
+            from mjosc.physics.limit_aware import robot_limits
+
+            # the limits run_closed_loop(limits="fit") plans within
+            self.drive_limits = dataclasses.asdict(robot_limits(self.robot))
 
     def _drive_info(self, extra: dict, steps: int) -> dict:
         """The DiffDrive keys of ``info``; ``steps``: the step count of the state sensed (its time, steps * dt)."""

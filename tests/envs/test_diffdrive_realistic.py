@@ -41,7 +41,8 @@ def test_a_command_reaches_the_wheels_latency_periods_steps_later():
     env = make(latency_periods=2)
     _, info = env.reset(seed=0)
     assert info["drive_limits"] == {"wheel_speed_max": 0.22, "track": pytest.approx(0.16),
-                                    "linear_acceleration_max": 2.5, "angular_acceleration_max": 3.2}
+                                    "linear_acceleration_max": 2.5, "angular_acceleration_max": 3.2,
+                                    "v_max": 0.22, "w_max": 2.84}
     applied = [env.step([0.5, 0.0])[4]["v"] for _ in range(3)]
     assert applied[:2] == [0.0, 0.0] and applied[2] == pytest.approx(0.5 * 0.22)
 

@@ -40,6 +40,12 @@ OBSERVATION_NAMES = (
 _BELOW_ONE = math.nextafter(1.0, 0.0)  # the largest phase
 
 
+def phase_of_steps(steps: int, dt: float, eps: float) -> float:
+    """(t mod eps) / eps at t = steps * dt, from the step count so rounding never lands on 1 (unchecked floats)."""
+    ratio = steps * dt / eps
+    return float(min(max(ratio - math.floor(ratio + 1e-9), 0.0), _BELOW_ONE))
+
+
 def _action_pair(action) -> tuple[float, float]:
     """(a_v, a_w) of an action, checked: 2 finite numbers (a float array of shape (2,) on one tolist)."""
     if type(action) is np.ndarray and action.shape == (2,) and action.dtype.char in "fd":
@@ -163,9 +169,7 @@ class NonholonomicEnv(gym.Env, abc.ABC):
 
     def phase(self) -> float:
         """(t mod eps) / eps, computed from the step count so rounding never lands on 1."""
-        ratio = self._steps * self.dt / self.eps
-        frac = ratio - math.floor(ratio + 1e-9)
-        return float(min(max(frac, 0.0), _BELOW_ONE))
+        return phase_of_steps(self._steps, self.dt, self.eps)
 
     def pose_error(self, pose_goal: np.ndarray) -> float:
         """sqrt(x^2 + y^2 + wrap(theta)^2) in the goal frame: one number for display only.

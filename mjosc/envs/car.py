@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 
 from mjosc import checks
-from mjosc.envs.base import arc_step
+from mjosc.envs.base import arc_step, phase_of_steps
 from mjosc.errors import MjoscError
 from mjosc.physics.robots import make_robot
 from mjosc.physics.stepping import advance, diverged, mujoco_warnings_to
@@ -134,8 +134,7 @@ class CarEnv(gym.Env):
         return pose, np.append(pose_goal, self.robot.read_steer(self.data))
 
     def phase(self) -> float:
-        ratio = self._steps * self.dt / self.eps
-        return float(min(max(ratio - math.floor(ratio + 1e-9), 0.0), math.nextafter(1.0, 0.0)))
+        return phase_of_steps(self._steps, self.dt, self.eps)
 
     def _observe(self, extra: dict):
         pose, state = self._state()

@@ -28,8 +28,6 @@ commands queued, at rest after a reset.  Rendering and pose sensing
 
 from __future__ import annotations
 
-import math
-
 import gymnasium as gym
 import mujoco
 import numpy as np
@@ -44,10 +42,10 @@ from mjosc.checks import pose as _pose
 from mjosc.physics.stepping import advance_batch, check_representable, diverged, mujoco_warnings_to
 from mjosc.unicycle import coords
 from mjosc.unicycle.tolerance import pose_errors
+from mjosc.envs.base import _BELOW_ONE
 
 __all__ = ["RobotVectorEnv", "RollingDiskVectorEnv", "DiffDriveVectorEnv"]
 
-_NEXT_TO_ONE = math.nextafter(1.0, 0.0)
 _MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED)
 
 
@@ -116,6 +114,16 @@ class RobotVectorEnv(gym.vector.VectorEnv):
         self._action_scale = np.empty(n, object)
         self._action_scale[:] = [(self.template.v_max, self.template.w_max)] * n
         self._preset = np.full(n, self.template.preset, dtype=object)
+        # DiffDrive-v0's drive limits per sub-env, built once (each info gets copies): None per row, or one array
+        # per field (a dict value, which _info lays out as Gymnasium's sync env does: the arrays with their masks)
+        limits = getattr(self.template, "drive_limits", None)
+        if not hasattr(self.template, "drive_limits"):
+            self._drive_limits = None
+        elif limits is None:
+            self._drive_limits = np.array([None] * n, dtype=object)
+        else:
+            self._drive_limits = {key: np.full(n, value) for key, value in limits.items()}
+        self._latency = np.full(n, getattr(self.template, "latency_periods", 0))
         # DiffDrive-v0's command latency: the (v, w) of the last latency_periods steps, oldest first
         self._pending = np.zeros((getattr(self.template, "latency_periods", 0), n, 2))
 
@@ -315,11 +323,11 @@ class RobotVectorEnv(gym.vector.VectorEnv):
         frame, brockett, position, heading = frames[:n], brocketts[:n], positions[:n], headings[:n]
         xg, yg = frame[:, 0], frame[:, 1]
         time = self._steps * env.dt
-        ratio = time / env.eps  # the phase from the step count, as RobotEnv.phase
+        ratio = time / env.eps  # the phase from the step count: base.phase_of_steps on arrays
         obs = np.empty((n, 8), np.float32)
         obs[:, 0], obs[:, 1], obs[:, 2], obs[:, 3] = xg, yg, cos[:n], sin[:n]
         obs[:, 4:7] = brockett
-        obs[:, 7] = np.minimum(np.maximum(ratio - np.floor(ratio + 1e-9), 0.0), _NEXT_TO_ONE)
+        obs[:, 7] = np.minimum(np.maximum(ratio - np.floor(ratio + 1e-9), 0.0), _BELOW_ONE)
         x1, x2, x3 = brockett[:, 0], brockett[:, 1], brockett[:, 2]
         info = {
             "time": time, "dt": np.full(n, env.dt), "eps": np.full(n, env.eps),
@@ -332,23 +340,20 @@ class RobotVectorEnv(gym.vector.VectorEnv):
         }
         self._physics_info(pose, info)
         info["twin_brockett"], info["twin_pose_error"] = brocketts[n:], pose_errors[n:]
-        if hasattr(env, "drive_limits"):  # DiffDrive-v0's limits and latency, the same for every sub-env
-            # a dict value is laid out as Gymnasium's sync env does: one array and one mask per key
-            limits = env.drive_limits
-            info["drive_limits"] = np.array([None] * n, dtype=object) if limits is None else {
-                **{key: np.full(n, value) for key, value in limits.items()},
-                **{f"_{key}": np.ones(n, bool) for key in limits}}
-            info["latency_periods"] = np.full(n, env.latency_periods)
+        if self._drive_limits is not None:  # DiffDrive-v0's limits and latency, the same for every sub-env
+            limits = self._drive_limits
+            info["drive_limits"] = limits.copy() if isinstance(limits, np.ndarray) else \
+                {key: values.copy() for key, values in limits.items()}
+            info["latency_periods"] = self._latency.copy()
         if failed is not None:
             info["diverged"] = failed
         return obs, info
 
     def _goal_frame(self, pose):
-        """Goal-frame poses (M, 3) of world poses (M, 3) (coords.goal_frame_components), cos, sin of headings."""
+        """Goal-frame poses (M, 3) of world poses (M, 3) (coords.rotate_to_goal), cos, sin of their headings."""
         (gx, gy, gth), (cos_goal, sin_goal) = self.template._goal, self._goal_cos_sin
-        dx, dy = pose[:, 0] - gx, pose[:, 1] - gy
         frame = np.empty(pose.shape)
-        frame[:, 0], frame[:, 1] = cos_goal * dx + sin_goal * dy, cos_goal * dy - sin_goal * dx
+        frame[:, 0], frame[:, 1] = coords.rotate_to_goal(pose[:, 0] - gx, pose[:, 1] - gy, cos_goal, sin_goal)
         np.subtract(pose[:, 2], gth, out=frame[:, 2])
         return frame, np.cos(frame[:, 2]), np.sin(frame[:, 2])
 
@@ -363,8 +368,7 @@ class RobotVectorEnv(gym.vector.VectorEnv):
     @staticmethod
     def _errors(frame):
         """Position and heading errors (tolerance.pose_errors) and sqrt(p^2 + h^2) of goal-frame poses."""
-        position = np.hypot(frame[:, 0], frame[:, 1])
-        heading = np.abs(np.pi - np.mod(np.pi - frame[:, 2], 2.0 * np.pi))
+        position, heading = pose_errors(frame)
         return position, heading, np.sqrt(position * position + heading * heading)
 
     def _physics_info(self, pose, info: dict) -> None:
@@ -396,7 +400,7 @@ class RobotVectorEnv(gym.vector.VectorEnv):
             if not present:
                 continue
             if isinstance(values, dict):  # laid out as its own info: its fields' arrays and masks
-                values = cls._info({k: v for k, v in values.items() if not k.startswith("_")}, mask)
+                values = cls._info(values, mask)
             elif not full:
                 values = values.copy()
                 values[~mask] = None if values.dtype == object else 0

@@ -23,14 +23,13 @@ from mjosc.unicycle.tolerance import position_heading_errors
 from mjosc.envs.base import NonholonomicEnv, _arc
 from mjosc.errors import MjoscError
 from mjosc.physics.robots import make_robot
-from mjosc.physics.stepping import RESET_WARNINGS, advance, check_representable, mujoco_warnings_to
+from mjosc.physics.stepping import advance, check_representable, diverged_one, mujoco_warnings_to
 
 #: Step length the default frame_skip aims at (s): frame_skip = round(DEFAULT_DT / timestep).
 DEFAULT_DT = 0.02
 #: Action scale when the preset has no limit (the ideal presets): the same as Unicycle-v0.
 DEFAULT_V_MAX = 5.0
 DEFAULT_W_MAX = 6.0
-_POSITION, _VELOCITY, _ACCELERATION = RESET_WARNINGS
 
 #: The process whose env first made an OpenGL context.  A process forked from it
 #: inherits a GL state that no longer works: rendering there hangs on EGL.
@@ -188,8 +187,8 @@ class RobotEnv(NonholonomicEnv):
         self._twin_path.append(twin)
         sensors = self._sensordata.tolist()
         x, y, th = self._read_pose(sensors)
-        numbers = self._warning_numbers.tolist()  # stepping.diverged on a list
-        reset = numbers[_POSITION] + numbers[_VELOCITY] + numbers[_ACCELERATION] > 0 or not math.isfinite(x + y + th)
+        # the counters as Python ints (a list): diverged_one's cheapest reads
+        reset = diverged_one(self._warning_numbers.tolist()) or not math.isfinite(x + y + th)
         if reset:
             # MuJoCo reset itself (or blew up): report the last good pose and end the episode
             pose = self._pose.copy()

@@ -8,9 +8,9 @@ import dataclasses
 import numpy as np
 
 from mjosc import checks
-from mjosc.envs.robot import DEFAULT_DT, RobotEnv
+from mjosc.envs.robot import RobotEnv
 from mjosc.errors import MjoscError
-from mjosc.physics.robots import DiffDrive, PoseSensing
+from mjosc.physics.robots import PoseSensing
 from mjosc.unicycle import coords
 
 #: Episode length per preset (steps): 20 s at the ideal 0.02 s, 40 s at the realistic 0.034 s.
@@ -76,6 +76,7 @@ class DiffDriveEnv(RobotEnv):
     """
 
     robot_name = "diffdrive"
+    frame_skip_spans_command_period = True
 
     def __init__(self, *, preset: str = "ideal", chassis: str | None = None, robot_options: dict | None = None,
                  frame_skip: int | None = None, latency_periods: int | None = None, sensing: dict | None = None,
@@ -83,10 +84,6 @@ class DiffDriveEnv(RobotEnv):
         options = dict(robot_options or {})
         if chassis is not None:
             options["chassis"] = chassis
-        if frame_skip is None and preset in DiffDrive.PRESET_TABLE:
-            table = DiffDrive.PRESET_TABLE[preset]
-            timestep = options.get("timestep") or table["timestep"]
-            frame_skip = max(1, round(max(table["control_dt"], DEFAULT_DT) / timestep))
         if episode_steps is None:
             episode_steps = EPISODE_STEPS.get(preset, EPISODE_STEPS["ideal"])
         super().__init__(preset=preset, robot_options=options, frame_skip=frame_skip, episode_steps=episode_steps,

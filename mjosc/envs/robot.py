@@ -52,6 +52,8 @@ class RobotEnv(NonholonomicEnv):
     """Base of the MuJoCo environments (see :class:`mjosc.envs.rolling_disk.RollingDiskEnv`)."""
 
     robot_name = ""
+    #: the default frame_skip spans the preset's command period (robot.control_dt) where it is longer than DEFAULT_DT
+    frame_skip_spans_command_period = False
     #: render_fps at the default dt (DEFAULT_DT = 0.02 s); see NonholonomicEnv.metadata
     metadata = {"render_modes": ["rgb_array"], "render_fps": round(1 / DEFAULT_DT)}
 
@@ -73,7 +75,8 @@ class RobotEnv(NonholonomicEnv):
         self.preset = preset
         timestep = self.robot.timestep
         if frame_skip is None:
-            frame_skip = max(1, round(DEFAULT_DT / timestep))
+            step = max(self.robot.control_dt, DEFAULT_DT) if self.frame_skip_spans_command_period else DEFAULT_DT
+            frame_skip = max(1, round(step / timestep))
         if int(frame_skip) != frame_skip or frame_skip < 1:
             raise MjoscError(f"frame_skip must be a positive integer, got {frame_skip!r}")
         self.frame_skip = int(frame_skip)

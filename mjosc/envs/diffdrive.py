@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import collections
+import dataclasses
 
 import numpy as np
 
 from mjosc import checks
-from mjosc.envs.robot import DEFAULT_DT, RobotEnv
+from mjosc.envs.robot import RobotEnv
 from mjosc.errors import MjoscError
-from mjosc.physics.robots import DiffDrive, PoseSensing
+from mjosc.physics.robots import PoseSensing
 from mjosc.unicycle import coords
 
 #: Episode length per preset (steps): 20 s at the ideal 0.02 s, 40 s at the realistic 0.034 s.
@@ -55,9 +56,10 @@ class DiffDriveEnv(RobotEnv):
 
     ## Info
     As :class:`mjosc.envs.rolling_disk.RollingDiskEnv`: slip, saturation, the twin's state; also
-    ``drive_limits`` (dict of :class:`mjosc.unicycle.limits.DiffDriveLimits` fields, or None for the
-    ideal preset), ``latency_periods``.  ``v``, ``w`` and ``saturated`` describe the command that
-    reached the wheels this step (the one given ``latency_periods`` steps earlier).
+    ``drive_limits`` (dict of :class:`mjosc.unicycle.limits.DiffDriveLimits` fields,
+    :func:`mjosc.physics.limit_aware.robot_limits` of the robot, or None for the ideal preset),
+    ``latency_periods``.  ``v``, ``w`` and ``saturated`` describe the command that reached the wheels
+    this step (the one given ``latency_periods`` steps earlier).
 
     ## Arguments
     | argument | default | meaning |
@@ -74,6 +76,7 @@ class DiffDriveEnv(RobotEnv):
     """
 
     robot_name = "diffdrive"
+    frame_skip_spans_command_period = True
 
     def __init__(self, *, preset: str = "ideal", chassis: str | None = None, robot_options: dict | None = None,
                  frame_skip: int | None = None, latency_periods: int | None = None, sensing: dict | None = None,
@@ -81,10 +84,6 @@ class DiffDriveEnv(RobotEnv):
         options = dict(robot_options or {})
         if chassis is not None:
             options["chassis"] = chassis
-        if frame_skip is None and preset in DiffDrive.PRESET_TABLE:
-            table = DiffDrive.PRESET_TABLE[preset]
-            timestep = options.get("timestep") or table["timestep"]
-            frame_skip = max(1, round(max(table["control_dt"], DEFAULT_DT) / timestep))
         if episode_steps is None:
             episode_steps = EPISODE_STEPS.get(preset, EPISODE_STEPS["ideal"])
         super().__init__(preset=preset, robot_options=options, frame_skip=frame_skip, episode_steps=episode_steps,
@@ -95,16 +94,20 @@ class DiffDriveEnv(RobotEnv):
         if sensing is not None and not isinstance(sensing, dict):
             raise MjoscError(f"sensing must be None or a dict of PoseSensing options, got {sensing!r}")
         self.robot.sensing = None if sensing is None else PoseSensing(**sensing)
-        robot = self.robot
-        self.drive_limits = None if robot.wheel_speed_max is None else {
-            "wheel_speed_max": robot.wheel_speed_max, "track": robot.track,
-            "linear_acceleration_max": robot.accel_max, "angular_acceleration_max": robot.alpha_max}
+        self.drive_limits = None  # the controllers' drive_limits always carry a rim limit
+        if self.robot.wheel_speed_max is not None:
+            # imported here: limit_aware brings scipy.optimize (about 1.5 s), which an env without limits never needs
+            from mjosc.physics.limit_aware import robot_limits
 
-    def _drive_info(self, extra: dict) -> dict:
+            # the limits run_closed_loop(limits="fit") plans within
+            self.drive_limits = dataclasses.asdict(robot_limits(self.robot))
+
+    def _drive_info(self, extra: dict, steps: int) -> dict:
+        """The DiffDrive keys of ``info``; ``steps``: the step count of the state sensed (its time, steps * dt)."""
         extra["drive_limits"] = None if self.drive_limits is None else dict(self.drive_limits)  # the caller's copy
         extra["latency_periods"] = self.latency_periods
         if self.robot.sensing is not None:
-            x, y, th = self.robot.measure_pose(self.data, self.time)
+            x, y, th = self.robot.measure_pose(self.data, steps * self.dt)
             extra["measured_pose"] = np.array([x, y, self._measured_unwrap(th)])
         return extra
 
@@ -115,11 +118,11 @@ class DiffDriveEnv(RobotEnv):
             self.robot.sensing.seed = int(self.np_random.integers(2**31))  # fresh noise per episode
             self.robot.reset_sensing(self.data)
             self._measured_unwrap = coords.HeadingUnwrapper(self.goal[2])
-        return self._drive_info(extra)
+        return self._drive_info(extra, 0)
 
     def _advance(self, v, w):
         # the command given latency_periods steps ago reaches the wheels now
         self._pending.append((v, w))
         v_now, w_now = self._pending.popleft()
         pose, extra = super()._advance(v_now, w_now)
-        return pose, self._drive_info(extra)
+        return pose, self._drive_info(extra, self._steps + 1)  # the base counts this step after _advance

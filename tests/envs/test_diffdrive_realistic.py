@@ -41,9 +41,26 @@ def test_a_command_reaches_the_wheels_latency_periods_steps_later():
     env = make(latency_periods=2)
     _, info = env.reset(seed=0)
     assert info["drive_limits"] == {"wheel_speed_max": 0.22, "track": pytest.approx(0.16),
-                                    "linear_acceleration_max": 2.5, "angular_acceleration_max": 3.2}
+                                    "linear_acceleration_max": 2.5, "angular_acceleration_max": 3.2,
+                                    "v_max": 0.22, "w_max": 2.84}
     applied = [env.step([0.5, 0.0])[4]["v"] for _ in range(3)]
     assert applied[:2] == [0.0, 0.0] and applied[2] == pytest.approx(0.5 * 0.22)
+
+
+def test_odometry_integrates_the_gyro_over_each_step_it_measures():
+    # exact odometry (no bias, no noise): each step's heading is the trapezoid of the yaw rates at its two ends
+    # over dt (measured at the time after the step, not one step late over dt = 0)
+    env = gymnasium.make("mjosc/DiffDrive-v0", chassis="planar",
+                         sensing={"kind": "odometry", "gyro_bias": 0.0, "gyro_noise": 0.0}).unwrapped
+    env.reset(seed=0, options={"start": (0.0, 0.0, 0.0)})
+    rate, heading = env.robot.read_yaw_rate(env.data), 0.0
+    for _ in range(4):
+        info = env.step([0.0, 0.5])[4]
+        now = env.robot.read_yaw_rate(env.data)
+        heading += 0.5 * (rate + now) * env.dt
+        rate = now
+        assert info["measured_pose"][2] == pytest.approx(heading, abs=1e-12)
+    assert info["pose"][2] - info["measured_pose"][2] < 0.03  # the first step's trapezoid from rest
 
 
 def test_pose_noise_enters_the_observation_while_info_keeps_the_true_pose():
@@ -86,6 +103,22 @@ def test_the_limit_aware_oscillating_law_parks_within_the_rim_limit():
     assert rim <= 0.22 + 1e-9 and saturation < 0.02
 
 
+def test_the_oscillating_law_plans_again_when_its_plan_ends_far_from_the_goal():
+    # a robot held still 0.58 m from the goal, with the realistic preset's command latency: once the plan (5.2 s)
+    # and the interval steering to the goal after it (30.5 s, within the limits) have run out, it plans anew
+    env = make()
+    obs, info = env.reset(seed=0, options={"start": (0.5, -0.3, 0.4)})
+    controller = make_controller("oscillating")
+    controller.reset(obs, info)
+    plans = []
+    for step in range(int(37.0 / env.dt)):
+        controller.act(obs, {**info, "time": step * env.dt})
+        plan = controller._parking.controller.plan
+        if not plans or plan is not plans[-1]:
+            plans.append(plan)
+    assert len(plans) == 2
+
+
 def test_polar_with_the_limit_gains_parks_and_keeps_its_arc_within_the_rim_limit():
     outcome, saturation, rim = _episode("polar", START, 600)  # 20.4 s
     assert outcome.success and rim <= 0.22 + 1e-9 and saturation < 0.05
@@ -107,3 +140,20 @@ def test_the_ppo_controller_picks_the_policy_of_the_env():
     controller.reset(obs, info)
     assert controller.path == DEFAULT_POLICY
     assert math.isfinite(float(controller.act(obs, info)[0]))
+
+
+def test_the_ppo_controller_loads_only_the_policy_it_uses(monkeypatch):
+    # without a policy given, nothing is loaded until reset picks the env's: one load, on DiffDrive its policy
+    from mjosc.controllers import ppo
+
+    loads = []
+    monkeypatch.setattr(ppo, "require_rl", lambda: None)
+    monkeypatch.setattr(ppo, "_load", lambda path: loads.append(path) or object())
+    controller = make_controller("ppo")
+    assert loads == []
+    obs, info = make().reset(seed=0)
+    controller.reset(obs, info)
+    controller.model
+    controller.reset(obs, info)
+    controller.model
+    assert loads == [ppo.DIFFDRIVE_POLICY]

@@ -42,13 +42,10 @@ class _Explicit(argparse.Action):
 def add_run_arguments(parser, *, defaults: dict | None = None) -> None:
     """The run's options (as ``mjosc run``); ``defaults`` makes them optional (``mjosc demo``).
 
-    The choices come from the registries (robots, presets, modes, branches, steppings).
+    The choices come from the registries' names (robots, presets, modes, branches, steppings),
+    which import without MuJoCo.
     """
-    from mjosc.physics.closed_loop import STEPPINGS
-    from mjosc.physics.limit_aware import LIMIT_MODES
-    from mjosc.physics.robots import ROBOTS
-    from mjosc.physics.robots.sensing import KINDS as SENSING
-    from mjosc.physics.robots.base import CHASSIS, PRESETS
+    from mjosc.physics.names import CHASSIS, LIMIT_MODES, PRESETS, ROBOT_NAMES, SENSING_KINDS, STEPPINGS
     from mjosc.theory.design import BRANCHES
     from mjosc.theory.feedback import MODES
 
@@ -65,7 +62,7 @@ def add_run_arguments(parser, *, defaults: dict | None = None) -> None:
             kwargs["help"] = f"{kwargs['help']} (default {kwargs['default']})"
         parser.add_argument(name, **kwargs)
 
-    option("--robot", choices=tuple(ROBOTS), help="which MuJoCo robot")
+    option("--robot", choices=ROBOT_NAMES, help="which MuJoCo robot")
     option("--preset", default="ideal", choices=PRESETS, help="contact and actuator settings")
     option("--start", metavar="X,Y,TH", help="start pose in the world frame (car: X,Y,TH[,PHI])")
     option("--goal", default="0,0,0", metavar="X,Y,TH", help="goal pose")
@@ -97,7 +94,7 @@ def add_run_arguments(parser, *, defaults: dict | None = None) -> None:
                              "the robot's limits (implies --limits clip unless given; not with --eps or --gamma)")
     parser.add_argument("--tol-position", default="0.01", help="position tolerance in m (default 0.01)")
     parser.add_argument("--tol-heading", default="0.02", help="heading tolerance in rad (default 0.02)")
-    parser.add_argument("--sensing", default="ground_truth", choices=SENSING,
+    parser.add_argument("--sensing", default="ground_truth", choices=SENSING_KINDS,
                         help="the pose the limit-aware controller sees: ground_truth (default) or odometry "
                              "(wheel encoders and the gyro, with its drift)")
     parser.add_argument("--pose-noise", default="0,0", metavar="M,RAD",

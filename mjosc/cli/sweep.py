@@ -23,8 +23,7 @@ from mjosc.errors import MjoscError, Terminated
 def add_arguments(parser) -> None:
     from mjosc.benchmark.executors import EXECUTORS
     from mjosc.benchmark.sweep import ROBOT_NAMES
-    from mjosc.physics.limit_aware import LIMIT_MODES
-    from mjosc.physics.robots.base import CHASSIS, PRESETS
+    from mjosc.physics.names import CHASSIS, LIMIT_MODES, PRESETS
     from mjosc.theory.design import BRANCHES
 
     parser.add_argument("--robot", required=True, choices=ROBOT_NAMES,

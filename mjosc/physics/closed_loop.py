@@ -32,6 +32,7 @@ from mjosc.physics.control import ARRAY_MATH, SCALAR_MATH, make_kernel
 from mjosc.physics.limit_aware import (LIMIT_MODES, check_limits, check_sensing, fit_eq_s1, make_controller,
                                        run_limit_aware)
 from mjosc.physics.metrics import METRIC_KEYS, drive_metrics, run_metrics
+from mjosc.physics.names import STEPPINGS
 from mjosc.physics.record import RunRecord
 from mjosc.physics.robots import ROBOTS, Robot, make_robot
 from mjosc.physics.robots.base import MODEL_PARAMS, apply_model_params
@@ -45,10 +46,6 @@ from mjosc.unicycle.coords import (from_goal_frame_unchecked, pose_to_brockett_u
 
 __all__ = ["RunRecord", "run_closed_loop", "run_closed_loops", "METRIC_KEYS", "STEPPINGS", "MODEL_PARAMS",
            "LIMIT_MODES"]
-
-#: How a run steps MuJoCo: "period" (feedback every control period, the reference) or
-#: "interval" (each sampling interval open loop on the predicted path, sampled mode only).
-STEPPINGS = ("period", "interval")
 
 
 def _robot(robot_or_name, preset, robot_options) -> Robot:

@@ -29,6 +29,7 @@ from mjosc.checks import choice, finite_vector
 from mjosc.errors import MjoscError
 from mjosc.physics import engine
 from mjosc.physics.metrics import drive_metrics, run_metrics
+from mjosc.physics.names import LIMIT_MODES
 from mjosc.physics.record import RunRecord
 from mjosc.unicycle.coords import brockett_position_gaps, brockett_to_pose_unchecked, pose_to_brockett_unchecked
 from mjosc.physics.robots.sensing import KINDS as SENSING_KINDS
@@ -38,10 +39,6 @@ from mjosc.unicycle.parking import ParkingController, predicted_states
 
 __all__ = ["LIMIT_MODES", "robot_limits", "check_limits", "fit_eq_s1", "check_sensing", "make_controller",
            "run_limit_aware"]
-
-#: How a run treats the robot's limits: "fit" (the limit-aware design), "clip" (eq. S1 at the literal eps,
-#: commands clipped to the limits), "off" (eq. S1 at the literal eps, no clipping by the controller).
-LIMIT_MODES = ("fit", "clip", "off")
 
 
 def robot_limits(robot) -> DiffDriveLimits | None:

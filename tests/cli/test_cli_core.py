@@ -15,6 +15,26 @@ def run_cli(*args):
     return subprocess.run([sys.executable, "-m", "mjosc.cli", *args], capture_output=True, text=True, timeout=300)
 
 
+@pytest.mark.parametrize("command", ["simulate", "sweep", "run", "render", "demo", "compare"])
+def test_building_a_parser_does_not_import_mujoco(command):
+    code = (f"import sys; from mjosc.cli import build_parser; build_parser({command!r}); "
+            "print('mujoco' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"
+
+
+def test_the_parsers_names_are_the_registries():
+    from mjosc.physics import names
+    from mjosc.physics.closed_loop import LIMIT_MODES, STEPPINGS
+    from mjosc.physics.robots import ROBOTS
+    from mjosc.physics.robots.base import CHASSIS, PRESETS
+    from mjosc.physics.robots.sensing import KINDS
+
+    assert names.ROBOT_NAMES == tuple(ROBOTS)
+    assert (names.PRESETS, names.CHASSIS, names.STEPPINGS, names.LIMIT_MODES, names.SENSING_KINDS) == (
+        PRESETS, CHASSIS, STEPPINGS, LIMIT_MODES, KINDS)
+
+
 def test_simulate_json_report(capsys):
     assert main(["simulate", "--system", "brockett", "--x0", "1,1,1", "--eps", "1", "--t-final", "3",
                  "--report-times", "0,0.5,1,2", "--json"]) == 0

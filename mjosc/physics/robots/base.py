@@ -25,9 +25,8 @@ import numpy as np
 
 from mjosc import checks
 from mjosc.errors import MjoscError
+from mjosc.physics.names import CHASSIS, PRESETS
 from mjosc.unicycle.coords import yaw_from_quaternion
-
-PRESETS = ("ideal", "realistic")
 
 
 def _assets_root():
@@ -372,7 +371,6 @@ def _scale_masses(spec: mujoco.MjSpec, scale: float) -> None:
 #: The planar chassis' joints (name, kind, axis): x, y, z slides and a yaw hinge, no pitch or roll.
 PLANAR_JOINTS = (("slide_x", "slide", (1, 0, 0)), ("slide_y", "slide", (0, 1, 0)),
                  ("slide_z", "slide", (0, 0, 1)), ("yaw", "hinge", (0, 0, 1)))
-CHASSIS = ("free", "planar")
 
 
 def make_planar(spec: mujoco.MjSpec, body_name: str, free_joint: str) -> None:

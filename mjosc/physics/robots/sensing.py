@@ -26,8 +26,7 @@ import numpy as np
 
 from mjosc import checks
 from mjosc.errors import MjoscError
-
-KINDS = ("ground_truth", "odometry")
+from mjosc.physics.names import SENSING_KINDS as KINDS
 
 
 class PoseSensing:

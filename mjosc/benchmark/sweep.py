@@ -101,11 +101,16 @@ class SweepSpec:
     tol_position: float = 0.01
     tol_heading: float = 0.02
     chunk_size: int = 8
-    limits: str | None = None  # the MuJoCo runs' --limits (None: the robot's default, as in `mjosc run`)
+    limits: str | None = None  # the MuJoCo runs' --limits as given (None: the robot's default, as in `mjosc run`)
     version: int = field(default=1)
+    # the limits resolved for the robot once, by make_spec ("fit", "clip", "off"; None for kinematic);
+    # not in sweep.json, which keeps the limits as given
+    limit_mode: str | None = None
 
     def to_dict(self) -> dict:
-        return json.loads(json.dumps(asdict(self)))  # tuples -> lists, as read back from JSON
+        stored = asdict(self)
+        del stored["limit_mode"]
+        return json.loads(json.dumps(stored))  # tuples -> lists, as read back from JSON
 
     @property
     def swept(self) -> list[str]:
@@ -169,16 +174,17 @@ def make_spec(robot: str, *, preset: str | None = None, modes=("sampled",), eps,
                   tol_position=checks.positive_number(tol_position, "tol_position"),
                   tol_heading=checks.positive_number(tol_heading, "tol_heading"))
     if limits is not None:
-        from mjosc.physics.limit_aware import LIMIT_MODES
+        from mjosc.physics.names import LIMIT_MODES
 
         checks.choice(limits, LIMIT_MODES, "limits")
     if robot == "kinematic":
         if friction is not None or mass is not None or chassis is not None or limits is not None:
             raise MjoscError("--friction, --mass, --chassis and --limits are MuJoCo parameters; "
                              "the kinematic model has none")
-        preset, friction, mass = "", (), ()
+        preset, friction, mass, limit_mode = "", (), (), None
     else:
-        preset, friction, mass = _physics_lists(robot, preset or "ideal", eps, duration, friction, mass, chassis)
+        preset, friction, mass, limit_mode = _physics_lists(robot, preset or "ideal", eps, duration, friction,
+                                                            mass, chassis, limits, modes)
     for mode, e, g in itertools.product(modes, eps, gamma):
         _feedback(e, g, mode, branch)  # a design that cannot be built fails here, not in a worker
     # the exact closed form is batched over a chunk's starts; the ODE and MuJoCo runs are one by one
@@ -187,11 +193,13 @@ def make_spec(robot: str, *, preset: str | None = None, modes=("sampled",), eps,
                                 "--chunk-size", minimum=1)
     return SweepSpec(robot=robot, preset=preset, modes=modes, eps=eps, gamma=gamma, friction=friction, mass=mass,
                      duration=duration, goal=goal, starts=starts, branch=branch, chassis=chassis,
-                     chunk_size=chunk, limits=limits, **common)
+                     chunk_size=chunk, limits=limits, limit_mode=limit_mode, **common)
 
 
-def _physics_lists(robot, preset, eps, duration, friction, mass, chassis):
-    """The preset, friction and mass lists of a MuJoCo sweep (defaults: the preset's own values)."""
+def _physics_lists(robot, preset, eps, duration, friction, mass, chassis, limits, modes):
+    """The preset, friction and mass lists of a MuJoCo sweep (defaults: the preset's own values) and its
+    limit mode (:func:`mjosc.physics.limit_aware.check_limits`, as ``mjosc run`` resolves ``--limits``)."""
+    from mjosc.physics.limit_aware import check_limits
     from mjosc.physics.robots import make_robot
 
     checks.choice(preset, ("ideal", "realistic"), "preset")
@@ -199,6 +207,14 @@ def _physics_lists(robot, preset, eps, duration, friction, mass, chassis):
     if chassis is not None and robot != "diffdrive":
         raise MjoscError("--chassis applies to --robot diffdrive only; drop it for the disk")
     model_robot = make_robot(robot, preset=preset, **options)
+    try:
+        limit_mode = check_limits(limits, model_robot)
+    except MjoscError as exc:
+        raise exc.renamed({"limits": "--limits"}) from None
+    if limit_mode == "fit" and "classical" in modes:
+        default = "" if limits is not None else f" (the default on the {preset} {robot})"
+        raise MjoscError(f"--limits fit{default} runs the limit-aware design, which is sampled: drop classical "
+                         "from --mode or give --limits clip")
     dt = model_robot.timestep
     for e in eps:
         steps = e / dt
@@ -210,7 +226,7 @@ def _physics_lists(robot, preset, eps, duration, friction, mass, chassis):
     friction = ((float(model_robot.params["friction"]),) if friction is None
                 else _number_list(friction, "friction", checks.positive_number))
     mass = ((_total_mass(model_robot.model),) if mass is None else _number_list(mass, "mass", checks.positive_number))
-    return preset, friction, mass
+    return preset, friction, mass, limit_mode
 
 
 def _feedback(eps, gamma, mode, branch):
@@ -266,7 +282,7 @@ def run_settings(spec: SweepSpec) -> dict:
     """What :func:`run_chunk` needs besides the rows (the same for every run of the sweep)."""
     return {"goal": list(spec.goal), "branch": spec.branch, "chassis": spec.chassis, "rtol": spec.rtol,
             "atol": spec.atol, "tol_position": spec.tol_position, "tol_heading": spec.tol_heading,
-            "limits": spec.limits}
+            "limits": spec.limit_mode}
 
 
 # -- the one call into the physics ----------------------------------------------
@@ -295,9 +311,7 @@ def run_chunk(robot: str, preset: str, parameter_rows: list[dict], settings: dic
     for (friction, mass, _), members in groups.items():
         model_robot = _physics_robot(robot, preset, friction, mass, settings["chassis"])
         group = [parameter_rows[k] for k in members]
-        from mjosc.physics.limit_aware import check_limits
-
-        batched = check_limits(settings.get("limits"), model_robot) != "fit"  # the batch runs eq. S1 only
+        batched = settings["limits"] != "fit"  # the batch runs eq. S1 only
         try:
             group_rows = _batched_rows(model_robot, group, settings) if batched else None
         except MjoscError:
@@ -311,15 +325,13 @@ def run_chunk(robot: str, preset: str, parameter_rows: list[dict], settings: dic
 
 def _run_options(settings: dict) -> dict:
     return dict(goal=settings["goal"], branch=settings["branch"], tol_position=settings["tol_position"],
-                tol_heading=settings["tol_heading"], limits=settings.get("limits"))
+                tol_heading=settings["tol_heading"], limits=settings["limits"])
 
 
 def _batched_rows(model_robot, group: list[dict], settings: dict) -> list[dict]:
     from mjosc.physics.closed_loop import run_closed_loops
-    from mjosc.physics.limit_aware import check_limits
 
     options = _run_options(settings)
-    options["limits"] = check_limits(options["limits"], model_robot)
     records = run_closed_loops(
         model_robot, starts=[(p["start_x"], p["start_y"], p["start_theta"]) for p in group],
         goals=options.pop("goal"), eps=[p["eps"] for p in group], duration=group[0]["duration"],

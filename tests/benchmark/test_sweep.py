@@ -136,6 +136,36 @@ def test_bad_parameter_exits_2_before_any_run(tmp_path, capsys, bad, word):
     assert not out.exists()
 
 
+@pytest.mark.parametrize("robot, words", [
+    (["--robot", "disk", "--preset", "ideal", "--limits", "fit"], ["--limits 'fit'", "speed bounds"]),
+    (["--robot", "diffdrive", "--preset", "realistic", "--mode", "classical"], ["--limits fit", "--mode"]),
+    (["--robot", "disk", "--preset", "realistic", "--mode", "sampled,classical", "--limits", "fit"],
+     ["--limits fit", "--mode"]),
+])
+def test_limits_that_cannot_run_exit_2_before_any_run(tmp_path, capsys, robot, words):
+    out = tmp_path / "sweep"
+    assert main(["sweep", *robot, "--starts", "3", "--eps", "0.5", "--duration", "6", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and all(word in err for word in words), err
+    assert not out.exists()
+
+
+def test_limits_are_resolved_once_for_the_robot_and_kept_as_given_in_sweep_json():
+    def spec(robot, preset, **options):
+        return sweep.make_spec(robot, preset=preset, eps=(0.5,), duration=1.0,
+                               starts={"kind": "seeded", "count": 1, "seed": 0}, **options)
+
+    assert spec("disk", "ideal").limit_mode == "off"
+    realistic = spec("diffdrive", "realistic")
+    assert realistic.limit_mode == "fit" and sweep.run_settings(realistic)["limits"] == "fit"
+    assert realistic.to_dict()["limits"] is None and "limit_mode" not in realistic.to_dict()
+    clipped = spec("diffdrive", "realistic", modes=("classical",), limits="clip")
+    assert clipped.limit_mode == "clip" and clipped.to_dict()["limits"] == "clip"
+    assert _kinematic_spec().limit_mode is None
+    with pytest.raises(sweep.MjoscError, match="--mode"):
+        spec("diffdrive", "realistic", modes=("classical",))
+
+
 def test_failed_robot_gets_its_own_row(tmp_path):
     # 10 mg under eq. S1's jumping commands: the servos' torques give MuJoCo a bad acceleration, it resets the run
     spec = sweep.make_spec("disk", preset="realistic", eps=(0.5,), mass=(1.05, 1e-5), duration=2.0,

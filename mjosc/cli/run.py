@@ -24,19 +24,10 @@ became non-finite, 2 on bad input.
 
 from __future__ import annotations
 
-import argparse
 import json
 
 from mjosc.cli._parse import floats, number
 from mjosc.errors import MjoscError
-
-
-class _Explicit(argparse.Action):
-    """Store the value and note that the user gave the option (``--fit-limits`` must not override it)."""
-
-    def __call__(self, parser, namespace, values, option_string=None):
-        setattr(namespace, self.dest, values)
-        namespace._explicit = set(getattr(namespace, "_explicit", ())) | {option_string}
 
 
 def add_run_arguments(parser, *, defaults: dict | None = None) -> None:
@@ -66,12 +57,12 @@ def add_run_arguments(parser, *, defaults: dict | None = None) -> None:
     option("--preset", default="ideal", choices=PRESETS, help="contact and actuator settings")
     option("--start", metavar="X,Y,TH", help="start pose in the world frame (car: X,Y,TH[,PHI])")
     option("--goal", default="0,0,0", metavar="X,Y,TH", help="goal pose")
-    option("--eps", optional=True, action=_Explicit,
+    option("--eps", optional=True,
            help="sampling interval in seconds. With --limits fit (the default on a preset with limits) the base "
                 "interval: each interval lasts eps or as much longer as the limits need (interval_lengths in the "
                 "JSON); omit it there to plan the transient from the start. With --limits clip/off eq. S1's literal "
                 "interval (required, unless --fit-limits)")
-    option("--gamma", optional=True, action=_Explicit,
+    option("--gamma", optional=True,
            help="Lyapunov scale, V = gamma |x|^2 / 2; one interval maps x to (1 - gamma eps) x (default 1; "
                 "1 / eps, deadbeat, with --limits fit; car: 0.5 / eps)")
     option("--duration", help="simulated time in seconds")
@@ -115,14 +106,11 @@ FLAGS = {name: "--" + name.replace("_", "-") for name in (
 def run_options(args) -> dict:
     """The keyword arguments of the run the options describe: numbers parsed, nothing checked yet
     (:func:`~mjosc.physics.closed_loop.run_closed_loop` checks them all, once, before any work)."""
-    explicit = getattr(args, "_explicit", set())
     options = {name: floats(text, name=FLAGS[name])
                for name, text in (("start", args.start), ("goal", args.goal), ("pose_noise", args.pose_noise))}
     options.update({name: None if text is None else number(text, name=FLAGS[name])
                     for name, text in (("eps", args.eps), ("gamma", args.gamma), ("duration", args.duration),
                                        ("tol_position", args.tol_position), ("tol_heading", args.tol_heading))})
-    if args.fit_limits:  # a default eps or gamma (``mjosc demo``) is not a given one
-        options.update({name: None for name in ("eps", "gamma") if FLAGS[name] not in explicit})
     options.update(preset=args.preset, mode=args.mode, branch=args.branch, fit_limits=args.fit_limits,
                    stepping=getattr(args, "stepping", "period"), limits=args.limits, sensing=args.sensing)
     if args.chassis is not None:

@@ -16,10 +16,11 @@ from __future__ import annotations
 
 from mjosc.cli.render import add_video_arguments, report, video_options
 from mjosc.cli.run import add_run_arguments, run_from_args
+from mjosc.errors import MjoscError
 
 DEMO_RUN = {"robot": "disk", "preset": "ideal", "start": "1,1,0.5", "goal": "0,0,0",
             "duration": "15", "mode": "sampled"}
-DEMO_EPS = "0.5"  # eq. S1's interval on the ideal presets; a preset with limits plans its own intervals
+DEMO_EPS = "0.5"  # eq. S1's interval; the limit-aware design (limits fit) plans its own intervals
 DEMO_OUT = "mjosc_demo.mp4"
 
 
@@ -29,9 +30,25 @@ def add_arguments(parser) -> None:
     parser.add_argument("--json", action="store_true", help="print the run's metrics as JSON after the video")
 
 
+def _takes_the_default_eps(args) -> bool:
+    """Whether the run is eq. S1 at a literal eps: ``--limits`` not resolving to fit, as the run resolves it."""
+    if args.fit_limits:
+        return False  # eps and gamma chosen from the robot's limits
+    if args.robot == "car":
+        return args.preset == "ideal"  # the realistic car needs a longer eps; its run says which
+    from mjosc.physics.limit_aware import check_limits
+    from mjosc.physics.robots import make_robot
+
+    try:
+        robot = make_robot(args.robot, preset=args.preset, **({"chassis": args.chassis} if args.chassis else {}))
+        return check_limits(args.limits, robot) != "fit"
+    except MjoscError:
+        return True  # the run refuses the options, naming the flags
+
+
 def main(args) -> int:
     video = video_options(args)
-    if args.eps is None and args.preset == "ideal" and not args.fit_limits:
+    if args.eps is None and _takes_the_default_eps(args):
         args.eps = DEMO_EPS
     run = run_from_args(args, progress=not args.quiet)
     return report(args, run, video)

@@ -35,6 +35,23 @@ def test_the_parsers_names_are_the_registries():
         PRESETS, CHASSIS, STEPPINGS, LIMIT_MODES, KINDS)
 
 
+@pytest.mark.parametrize("options, default_eps", [
+    ([], True),  # the standard run: the ideal disk, eq. S1 at eps 0.5
+    (["--preset", "realistic"], False),  # limits fit by default: the limit-aware design plans its intervals
+    (["--preset", "realistic", "--limits", "clip"], True),
+    (["--preset", "realistic", "--limits", "off"], True),
+    (["--robot", "diffdrive", "--preset", "realistic"], False),
+    (["--robot", "diffdrive", "--preset", "realistic", "--fit-limits"], False),
+    (["--preset", "ideal", "--limits", "fit"], True),  # refused by the run, naming --limits
+    (["--robot", "car"], True),
+])
+def test_demo_defaults_eps_unless_its_limits_resolve_to_fit(options, default_eps):
+    from mjosc.cli import build_parser
+    from mjosc.cli.demo import _takes_the_default_eps
+
+    assert _takes_the_default_eps(build_parser("demo").parse_args(["demo", *options])) is default_eps
+
+
 def test_simulate_json_report(capsys):
     assert main(["simulate", "--system", "brockett", "--x0", "1,1,1", "--eps", "1", "--t-final", "3",
                  "--report-times", "0,0.5,1,2", "--json"]) == 0

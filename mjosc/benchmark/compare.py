@@ -69,8 +69,23 @@ def _controller_list(controllers) -> list[str]:
     return names
 
 
+def _episode_length_options(env_id: str, env_kwargs: dict) -> dict:
+    """``max_episode_steps`` also sets ``episode_steps`` of an env that ends its episodes itself (registered
+    without a TimeLimit: mjosc/DiffDrive-v0, a length per preset), so that it lengthens them too."""
+    import gymnasium
+
+    ends_itself = gymnasium.spec(env_id).max_episode_steps is None
+    if ends_itself and "max_episode_steps" in env_kwargs and "episode_steps" not in env_kwargs:
+        return {**env_kwargs, "episode_steps": env_kwargs["max_episode_steps"]}
+    return env_kwargs
+
+
 def check_request(env_id, controllers, *, starts, seed, env_kwargs=None, controller_params=None) -> Request:
-    """Check everything before an episode runs; unknown names, bad gains or env options fail here."""
+    """Check everything before an episode runs; unknown names, bad gains or env options fail here.
+
+    ``env_kwargs["max_episode_steps"]`` bounds every env's episodes, also those of an env that ends them
+    itself (mjosc/DiffDrive-v0: its ``episode_steps`` is set to the same, unless given).
+    """
     import gymnasium
 
     import mjosc  # noqa: F401 - registers the ids
@@ -91,7 +106,7 @@ def check_request(env_id, controllers, *, starts, seed, env_kwargs=None, control
         cached_controller(name, params.get(name, {}))
     starts = whole_number(starts, "starts", minimum=1)
     seed = whole_number(seed, "seed", minimum=0)
-    env_kwargs = dict(env_kwargs or {})
+    env_kwargs = _episode_length_options(env_id, dict(env_kwargs or {}))
     probe = gymnasium.make(env_id, **env_kwargs).unwrapped  # bad env options fail here too
     timing = f"dt {probe.dt:g} s, eps {probe.eps:g} s, hold {probe.hold_time:g} s"
     is_mujoco = hasattr(probe, "robot")

@@ -78,9 +78,7 @@ def _env_options(args) -> dict:
     if args.eps is not None:
         env_kwargs["eps"] = positive(args.eps, name="--eps")
     if args.max_steps is not None:
-        env_kwargs["max_episode_steps"] = args.max_steps
-        if args.env == "mjosc/DiffDrive-v0":  # it ends episodes itself (a length per preset): lengthen that too
-            env_kwargs["episode_steps"] = args.max_steps
+        env_kwargs["max_episode_steps"] = args.max_steps  # the library lengthens DiffDrive's own episodes too
     return env_kwargs
 
 

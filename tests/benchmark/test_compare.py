@@ -145,3 +145,15 @@ def test_a_failure_while_writing_leaves_every_old_output_in_place(tmp_path, monk
     with pytest.raises(RuntimeError, match="injected"):
         compare("mjosc/Unicycle-v0", "polar,oscillating", **kwargs)
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+def test_max_episode_steps_also_lengthens_an_env_that_ends_its_episodes_itself():
+    from mjosc.benchmark.compare import check_request
+
+    def options(env_id, **env_kwargs):
+        return check_request(env_id, "polar", starts=1, seed=0, env_kwargs=env_kwargs).env_kwargs
+
+    assert options("mjosc/DiffDrive-v0", max_episode_steps=2000) == {"max_episode_steps": 2000, "episode_steps": 2000}
+    assert options("mjosc/DiffDrive-v0", max_episode_steps=2000, episode_steps=50)["episode_steps"] == 50
+    assert options("mjosc/DiffDrive-v0") == {}
+    assert options("mjosc/Unicycle-v0", max_episode_steps=2000) == {"max_episode_steps": 2000}  # a TimeLimit

@@ -24,31 +24,19 @@ became non-finite, 2 on bad input.
 
 from __future__ import annotations
 
-import argparse
 import json
 
 from mjosc.cli._parse import floats, number
 from mjosc.errors import MjoscError
 
 
-class _Explicit(argparse.Action):
-    """Store the value and note that the user gave the option (``--fit-limits`` must not override it)."""
-
-    def __call__(self, parser, namespace, values, option_string=None):
-        setattr(namespace, self.dest, values)
-        namespace._explicit = set(getattr(namespace, "_explicit", ())) | {option_string}
-
-
 def add_run_arguments(parser, *, defaults: dict | None = None) -> None:
     """The run's options (as ``mjosc run``); ``defaults`` makes them optional (``mjosc demo``).
 
-    The choices come from the registries (robots, presets, modes, branches, steppings).
+    The choices come from the registries' names (robots, presets, modes, branches, steppings),
+    which import without MuJoCo.
     """
-    from mjosc.physics.closed_loop import STEPPINGS
-    from mjosc.physics.limit_aware import LIMIT_MODES
-    from mjosc.physics.robots import ROBOTS
-    from mjosc.physics.robots.sensing import KINDS as SENSING
-    from mjosc.physics.robots.base import CHASSIS, PRESETS
+    from mjosc.physics.names import CHASSIS, LIMIT_MODES, PRESETS, ROBOT_NAMES, SENSING_KINDS, STEPPINGS
     from mjosc.theory.design import BRANCHES
     from mjosc.theory.feedback import MODES
 
@@ -65,16 +53,16 @@ def add_run_arguments(parser, *, defaults: dict | None = None) -> None:
             kwargs["help"] = f"{kwargs['help']} (default {kwargs['default']})"
         parser.add_argument(name, **kwargs)
 
-    option("--robot", choices=tuple(ROBOTS), help="which MuJoCo robot")
+    option("--robot", choices=ROBOT_NAMES, help="which MuJoCo robot")
     option("--preset", default="ideal", choices=PRESETS, help="contact and actuator settings")
     option("--start", metavar="X,Y,TH", help="start pose in the world frame (car: X,Y,TH[,PHI])")
     option("--goal", default="0,0,0", metavar="X,Y,TH", help="goal pose")
-    option("--eps", optional=True, action=_Explicit,
+    option("--eps", optional=True,
            help="sampling interval in seconds. With --limits fit (the default on a preset with limits) the base "
                 "interval: each interval lasts eps or as much longer as the limits need (interval_lengths in the "
                 "JSON); omit it there to plan the transient from the start. With --limits clip/off eq. S1's literal "
                 "interval (required, unless --fit-limits)")
-    option("--gamma", optional=True, action=_Explicit,
+    option("--gamma", optional=True,
            help="Lyapunov scale, V = gamma |x|^2 / 2; one interval maps x to (1 - gamma eps) x (default 1; "
                 "1 / eps, deadbeat, with --limits fit; car: 0.5 / eps)")
     option("--duration", help="simulated time in seconds")
@@ -97,7 +85,7 @@ def add_run_arguments(parser, *, defaults: dict | None = None) -> None:
                              "the robot's limits (implies --limits clip unless given; not with --eps or --gamma)")
     parser.add_argument("--tol-position", default="0.01", help="position tolerance in m (default 0.01)")
     parser.add_argument("--tol-heading", default="0.02", help="heading tolerance in rad (default 0.02)")
-    parser.add_argument("--sensing", default="ground_truth", choices=SENSING,
+    parser.add_argument("--sensing", default="ground_truth", choices=SENSING_KINDS,
                         help="the pose the limit-aware controller sees: ground_truth (default) or odometry "
                              "(wheel encoders and the gyro, with its drift)")
     parser.add_argument("--pose-noise", default="0,0", metavar="M,RAD",
@@ -118,14 +106,11 @@ FLAGS = {name: "--" + name.replace("_", "-") for name in (
 def run_options(args) -> dict:
     """The keyword arguments of the run the options describe: numbers parsed, nothing checked yet
     (:func:`~mjosc.physics.closed_loop.run_closed_loop` checks them all, once, before any work)."""
-    explicit = getattr(args, "_explicit", set())
     options = {name: floats(text, name=FLAGS[name])
                for name, text in (("start", args.start), ("goal", args.goal), ("pose_noise", args.pose_noise))}
     options.update({name: None if text is None else number(text, name=FLAGS[name])
                     for name, text in (("eps", args.eps), ("gamma", args.gamma), ("duration", args.duration),
                                        ("tol_position", args.tol_position), ("tol_heading", args.tol_heading))})
-    if args.fit_limits:  # a default eps or gamma (``mjosc demo``) is not a given one
-        options.update({name: None for name in ("eps", "gamma") if FLAGS[name] not in explicit})
     options.update(preset=args.preset, mode=args.mode, branch=args.branch, fit_limits=args.fit_limits,
                    stepping=getattr(args, "stepping", "period"), limits=args.limits, sensing=args.sensing)
     if args.chassis is not None:

@@ -17,6 +17,19 @@ LIMITED_GAINS = {"k_rho": 0.3, "k_alpha": 2.0, "k_beta": -1.0}
 RIM_MARGIN = 1.0 - 1e-6  # the action is float32: stay clear of its rounding
 
 
+def _checked_gains(gains: dict, robot: str = "") -> tuple:
+    """(k_rho, k_alpha, k_beta) as floats if they meet the stability conditions; ``robot`` names the robot
+    kind whose defaults filled in the gains not given."""
+    k_rho, k_alpha, k_beta = float(gains["k_rho"]), float(gains["k_alpha"]), float(gains["k_beta"])
+    if not (k_rho > 0 and k_beta < 0 and k_alpha > k_rho):
+        where = f" on {robot} (its defaults fill in the gains not given)" if robot else ""
+        raise MjoscError(
+            f"polar gains need k_rho > 0, k_beta < 0, k_alpha > k_rho; got "
+            f"k_rho={k_rho}, k_alpha={k_alpha}, k_beta={k_beta}{where}"
+        )
+    return k_rho, k_alpha, k_beta
+
+
 class PolarController(Controller):
     """Move-to-pose feedback in polar coordinates.
 
@@ -63,19 +76,16 @@ class PolarController(Controller):
     def __init__(self, *, k_rho: float | None = None, k_alpha: float | None = None, k_beta: float | None = None):
         given = {name: value for name, value in (("k_rho", k_rho), ("k_alpha", k_alpha), ("k_beta", k_beta))
                  if value is not None}
+        for robot, defaults in (("a robot without drive limits", DEFAULT_GAINS),
+                                ("a robot with drive limits", LIMITED_GAINS)):
+            _checked_gains({**defaults, **given}, robot)  # reset picks one set: both must hold, here
         self._given = given
         self._set_gains({**DEFAULT_GAINS, **given})
         self._backward: bool | None = None
         self._wheel = None  # (track / 2, wheel_speed_max) on a robot with a rim limit
 
     def _set_gains(self, gains: dict) -> None:
-        k_rho, k_alpha, k_beta = float(gains["k_rho"]), float(gains["k_alpha"]), float(gains["k_beta"])
-        if not (k_rho > 0 and k_beta < 0 and k_alpha > k_rho):
-            raise MjoscError(
-                f"polar gains need k_rho > 0, k_beta < 0, k_alpha > k_rho; got "
-                f"k_rho={k_rho}, k_alpha={k_alpha}, k_beta={k_beta}"
-            )
-        self.k_rho, self.k_alpha, self.k_beta = k_rho, k_alpha, k_beta
+        self.k_rho, self.k_alpha, self.k_beta = _checked_gains(gains)
 
     def _angles(self, obs, backward: bool):
         x, y, th = goal_frame_pose(obs)

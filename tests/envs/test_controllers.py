@@ -130,6 +130,19 @@ def test_bad_gains_raise(name, params):
         make_controller(name, **params)
 
 
+@pytest.mark.parametrize("given,robot", [({"k_rho": 5.0}, "a robot with drive limits"),
+                                         ({"k_alpha": 5.0}, "a robot without drive limits")])
+def test_polar_gains_are_checked_with_the_defaults_of_both_robot_kinds_at_construction(given, robot):
+    # reset fills the gains not given from LIMITED_GAINS (drive limits) or DEFAULT_GAINS: k_rho = 5 was
+    # accepted here and failed at the first reset on a limited robot, mid-run
+    with pytest.raises(MjoscError, match=f"k_alpha > k_rho; .* on {robot}"):
+        make_controller("polar", **given)
+    controller = make_controller("polar", k_rho=1.0)  # valid with both sets: so is every reset
+    for limits in (None, {"track": 0.16, "wheel_speed_max": 0.22}):
+        controller.reset(np.array([1.0, 1.0, 1.0, 0.0, 0, 0, 0, 0]), {"drive_limits": limits})
+        assert controller.k_rho == 1.0
+
+
 def test_unknown_controller_lists_the_valid_ones():
     with pytest.raises(MjoscError, match="oscillating, polar, pomet, homogeneous, astolfi, ppo"):
         make_controller("lqr")

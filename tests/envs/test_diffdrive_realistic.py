@@ -89,7 +89,7 @@ def test_the_limit_aware_oscillating_law_parks_within_the_rim_limit():
 def test_polar_with_the_limit_gains_parks_and_keeps_its_arc_within_the_rim_limit():
     outcome, saturation, rim = _episode("polar", START, 600)  # 20.4 s
     assert outcome.success and rim <= 0.22 + 1e-9 and saturation < 0.05
-    assert make_controller("polar", k_rho=9.0).k_rho == 9.0  # given gains are never replaced
+    assert make_controller("polar", k_rho=1.0).k_rho == 1.0  # given gains are never replaced
 
 
 def test_the_ppo_controller_picks_the_policy_of_the_env():

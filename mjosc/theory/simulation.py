@@ -188,6 +188,9 @@ def simulate(
             raise MjoscError("the feedback was designed for another system; build it with this system")
     mode = check_mode(mode if mode is not None else feedback.mode)
     if mode != feedback.mode:
+        if type(feedback) is not OscillatingFeedback:  # a subclass's design is not rebuilt from these fields
+            raise MjoscError(f"{type(feedback).__name__} runs in {feedback.mode} mode only; "
+                             f"leave mode unset or pass mode={feedback.mode!r}", parameters=("mode",))
         # The same design, evaluated the other way.
         feedback = OscillatingFeedback(
             feedback.system, feedback.eps, feedback.V, mode, branch=feedback.branch,
@@ -199,7 +202,6 @@ def simulate(
     method, rtol, atol, max_step, points_per_interval = _check_solver_options(
         method, rtol, atol, max_step, points_per_interval)
     x0 = _initial_states(x0, system.n)
-    batched = x0.ndim == 2
     check_grid(t_final, eps, points_per_interval)
     if max_evaluations is not None:
         max_evaluations = whole_number(max_evaluations, "max_evaluations", minimum=1)

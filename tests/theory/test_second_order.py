@@ -147,6 +147,9 @@ def test_car_direct_design_truncation_is_small_and_decays():
     tr = mjosc.simulate(car, fb, x, 2.0, rtol=1e-9, atol=1e-12)
     V = np.array([fb.V.value(p) for p in tr.sample_x])
     assert np.all(np.diff(V) < 0) and V[-1] < 0.05 * V[0]
+    # simulate rebuilt an OscillatingFeedback from its fields for another mode (AttributeError 'margin')
+    with pytest.raises(MjoscError, match="SecondOrderFeedback runs in sampled mode only"):
+        mjosc.simulate(car, fb, x, 1.0, mode="classical")
 
 
 def test_gains_failures_raise_with_state():

@@ -33,7 +33,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize
 
-from mjosc.unicycle.coords import HeadingUnwrapper, brockett_to_pose, pose_to_brockett, to_goal_frame, wrap_angle
+from mjosc.unicycle.coords import (HeadingUnwrapper, brockett_to_pose, pose_to_brockett, pose_to_brockett_unchecked,
+                                   to_goal_frame, wrap_angle)
 from mjosc.theory.design import check_branch
 from mjosc.checks import positive_number
 from mjosc.errors import MjoscError
@@ -522,11 +523,11 @@ class ParkingController:
         pose = np.asarray(pose, float)
         if pose.shape != (3,) or not np.all(np.isfinite(pose)) or not math.isfinite(t):
             raise MjoscError(f"command needs a finite time and pose (x, y, heading), got {t!r}, {pose.tolist()}")
-        pose = np.array([pose[0], pose[1], self._unwrap(pose[2])])
-        x = pose_to_brockett(pose, self.goal)
+        pose = np.array([pose[0], pose[1], self._unwrap(pose[2])])  # unwrapped every call: the stream is continuous
         if self.plan is None and self.eps is None:
             self.plan = plan_parking(pose, self.goal, self.limits, margin=self.margin, **self.plan_options)
         if t >= self._end - 1e-9:
+            x = pose_to_brockett_unchecked(pose, self.goal)
             if self._index < 0:
                 self._fill_tables()
             self._index += 1

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from mjosc.checks import short_repr
+from mjosc.checks import positive_number, short_repr
 from mjosc.errors import GainsError, MjoscError
 from mjosc.theory.design import Gains, check_branch, check_eps, pick_branch
 from mjosc.theory.lyapunov import LyapunovFunction
@@ -41,9 +41,7 @@ def brockett_gains(x, eps: float, *, gamma: float = 1.0, branch: str = "+", V: L
     if not np.all(np.isfinite(x)):
         raise MjoscError(f"x must be finite, got {short_repr(x)}")
     if V is None:
-        gamma = float(gamma)
-        if not math.isfinite(gamma) or gamma <= 0:
-            raise MjoscError(f"gamma must be a positive finite number, got {gamma!r}", parameters=("gamma",))
+        gamma = positive_number(gamma, "gamma")
     return brockett_gains_unchecked(x, eps, branch, V, gamma)
 
 

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize
 
-from mjosc.checks import positive_number, short_repr
+from mjosc.checks import choice, positive_number, short_repr
 from mjosc.errors import ConditioningWarning, GainsError, MjoscError
 from mjosc.theory.lie import all_pairs, lie_bracket
 from mjosc.theory.lyapunov import LyapunovFunction, as_lyapunov
@@ -75,9 +75,7 @@ class Gains:
 
 
 def check_branch(branch: str) -> str:
-    if branch not in BRANCHES:
-        raise MjoscError(f"unknown branch {branch!r}; choose one of {', '.join(BRANCHES)}", parameters=("branch",))
-    return branch
+    return choice(branch, BRANCHES, "branch")
 
 
 def pick_branch(plus, minus, branch: str, *, tie_to_minus: bool = False):

@@ -15,7 +15,7 @@ import numpy as np
 
 from mjosc.theory.brockett import brockett_gains
 from mjosc.theory.design import Gains, check_branch, check_eps, solve_gains
-from mjosc.checks import finite_number
+from mjosc.checks import choice, finite_number
 from mjosc.errors import DivergenceWarning, MjoscError
 from mjosc.theory.lie import check_rank, choose_brackets, validate_pairs
 from mjosc.theory.lyapunov import as_lyapunov, quadratic_gain
@@ -28,9 +28,7 @@ DEFAULT_BRANCH = {"sampled": "min", "classical": "+"}
 
 
 def check_mode(mode: str) -> str:
-    if mode not in MODES:
-        raise MjoscError(f"unknown mode {mode!r}; choose one of {', '.join(MODES)}", parameters=("mode",))
-    return mode
+    return choice(mode, MODES, "mode")
 
 
 def control_from_gains(t, gains: Gains, eps: float, m: int) -> np.ndarray:

@@ -22,6 +22,7 @@ from typing import Callable
 
 import numpy as np
 
+from mjosc.checks import choice
 from mjosc.errors import MjoscError
 from mjosc.theory.design import check_eps
 from mjosc.theory.feedback import OscillatingFeedback, check_mode
@@ -157,9 +158,7 @@ class SecondOrderFeedback(OscillatingFeedback):
         self.system = system
         self.eps = check_eps(eps)
         self.mode = "sampled"
-        self.branch = branch if branch is not None else "min"
-        if self.branch not in SECOND_ORDER_BRANCHES:
-            raise MjoscError(f"unknown branch {self.branch!r}; choose one of {', '.join(SECOND_ORDER_BRANCHES)}")
+        self.branch = choice(branch if branch is not None else "min", SECOND_ORDER_BRANCHES, "branch")
         self.chart = chart_for(system) if chart is None else (chart or None)
         self.design_system = self.chart.chained_system if self.chart else system
         if self.design_system.n != system.n:

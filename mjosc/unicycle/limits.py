@@ -109,11 +109,6 @@ class DiffDriveLimits:
                              self.angular_acceleration_max, order=2))
         return tuple(out)
 
-    def wheel_speed(self, v, w):
-        """|v| + (track / 2) |w|: the faster wheel's rim speed (|v| without a track)."""
-        half_track = 0.0 if self.track is None else 0.5 * self.track
-        return np.abs(v) + half_track * np.abs(w)
-
     def as_dict(self) -> dict:
         return {"wheel_speed_max": self.wheel_speed_max, "track": self.track,
                 "linear_acceleration_max": self.linear_acceleration_max,

@@ -60,7 +60,7 @@ def time_to_tolerance(t, pose_error_position, pose_error_heading, tol_position=0
     wrapped), but inf instead of NaN when the last sample is outside: a cost
     for the planner.
     """
-    heading = np.abs(np.remainder(np.asarray(pose_error_heading, float) + np.pi, 2 * np.pi) - np.pi)
+    heading = np.abs(wrap_angle(np.asarray(pose_error_heading, float)))
     inside = tolerance.within_tolerance(pose_error_position, heading, tol_position, tol_heading)
     reached = tolerance.time_to_tolerance(np.asarray(t, float), inside)
     return math.inf if math.isnan(reached) else reached

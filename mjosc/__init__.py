@@ -17,7 +17,7 @@ from mjosc.render.gl import choose_default_backend as _choose_default_backend
 
 _choose_default_backend()
 
-from mjosc._lazy import lazy_exports  # noqa: E402
+from mjosc._lazy import lazy_exports as _lazy_exports  # noqa: E402
 from mjosc.errors import GainsError, MjoscError, RankConditionError  # noqa: E402
 from mjosc.theory import lie, lyapunov, systems  # noqa: E402
 from mjosc.theory.systems import DriftlessSystem  # noqa: E402
@@ -34,7 +34,7 @@ _LAZY = {
 }
 
 
-__getattr__, __dir__ = lazy_exports(__name__, _LAZY)
+__getattr__, __dir__ = _lazy_exports(__name__, _LAZY)
 
 
 # ``mjosc.systems``, ``mjosc.lie`` and ``mjosc.lyapunov`` are public module names; they live in

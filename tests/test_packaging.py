@@ -25,6 +25,15 @@ def test_every_subpackage_is_listed():
     assert "mjosc.assets" in listed
 
 
+def test_the_lazy_packages_list_their_public_names_not_the_helper():
+    import mjosc
+    import mjosc.render
+
+    for package, public in ((mjosc, "simulate"), (mjosc.render, "render_run")):
+        names = dir(package)
+        assert public in names and "lazy_exports" not in names
+
+
 def test_installed_package_has_commands_and_assets(tmp_path):
     """The installed distribution (not a checkout that ``python -m pytest`` puts first on sys.path)
     ships the commands and every robot's assets."""

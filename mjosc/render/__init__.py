@@ -13,7 +13,7 @@ backend through :mod:`mjosc.render.gl` before anything loads mujoco's rendering)
 below load on first use.
 """
 
-from mjosc._lazy import lazy_exports
+from mjosc._lazy import lazy_exports as _lazy_exports
 
 _LAZY = {
     "RunRenderer": "mjosc.render.scene",
@@ -27,6 +27,6 @@ _LAZY = {
 }
 
 
-__getattr__, __dir__ = lazy_exports(__name__, _LAZY)
+__getattr__, __dir__ = _lazy_exports(__name__, _LAZY)
 
 __all__ = sorted(_LAZY)

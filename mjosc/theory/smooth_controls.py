@@ -238,7 +238,8 @@ def _forms(window: int, k: int):
 
 
 def _roots(M, m, c, D, eps, branch):
-    """Amplitudes a (B,) solving alpha a^2 + beta a + delta = 0 (NaN where complex), for one k."""
+    """Amplitudes a (B,) solving alpha a^2 + beta a + delta = 0 (NaN where complex), for one k, and the sign of
+    alpha delta (B,), taken from the factors' signs: the product underflows to 0 for a subnormal D."""
     d = np.array([-m, 0.0, 1.0])
     q0 = np.stack([c[:, 0], c[:, 1], np.zeros(len(c))], axis=-1)
     alpha = eps**2 * (d @ M @ d)
@@ -247,7 +248,8 @@ def _roots(M, m, c, D, eps, branch):
     discriminant = beta * beta - 4.0 * alpha * delta
     root = np.sqrt(np.where(discriminant >= 0, discriminant, np.nan))
     low, high = np.sort(np.stack([(-beta + root) / (2 * alpha), (-beta - root) / (2 * alpha)]), axis=0)
-    return np.where(delta == 0, 0.0, pick_branch(high, low, branch, tie_to_minus=True)), alpha * delta  # a = 0 as eq. S1 when no area is needed
+    a = np.where(delta == 0, 0.0, pick_branch(high, low, branch, tie_to_minus=True))  # a = 0 as eq. S1: no area needed
+    return a, np.sign(alpha) * np.sign(delta)
 
 
 def steer_batch(x_start, x_end, eps: float, *, window: int = 1, frequency: int = 1, k_sign=None,
@@ -262,12 +264,12 @@ def steer_batch(x_start, x_end, eps: float, *, window: int = 1, frequency: int =
     D = target[:, 2] - y[:, 2] - eps * (c[:, 0] * y[:, 1] - c[:, 1] * y[:, 0])
     k = np.full(len(y), frequency if k_sign is None else k_sign * frequency)
     basis, M, m = _forms(window, int(k[0]))
-    a, alpha_delta = _roots(M, m, c, D, eps, branch)
+    a, sign_alpha_delta = _roots(M, m, c, D, eps, branch)
     if k_sign is None:
         # reversing k reverses alpha and beta: the roots are real where -alpha delta >= 0
         basis_flip, M_flip, _ = _forms(window, -int(k[0]))
         a_flip, _ = _roots(M_flip, m, c, D, eps, branch)
-        flip = alpha_delta > 0
+        flip = sign_alpha_delta > 0
         a, k = np.where(flip, a_flip, a), np.where(flip, -k, k)
         bases = np.where(flip[:, None, None, None], basis_flip[None], basis[None])
     else:

@@ -340,10 +340,6 @@ def _build_plan(points, evaluator, start_pose, goal_pose, limits, margin, tol_po
     return plan
 
 
-#: Below this a displacement's square underflows to a subnormal or zero (the steering quadratic's terms).
-_UNDERFLOW = 1e-150
-
-
 def windowed_control(x_start, x_end, window, frequency, k_sign, branch, eps: float = 1.0) -> IntervalControl:
     """The interval control (eps) of one plan choice, unchecked (k_sign None = automatic)."""
     coefficients, v1, a, k = steer_batch(np.asarray(x_start, float), np.asarray(x_end, float), eps, window=window,
@@ -351,10 +347,6 @@ def windowed_control(x_start, x_end, window, frequency, k_sign, branch, eps: flo
     if not np.isfinite(a[0]):  # this sign of k has no real root from here: take the other
         coefficients, v1, a, k = steer_batch(np.asarray(x_start, float), np.asarray(x_end, float), eps,
                                              window=window, frequency=frequency, k_sign=None, branch=branch)
-    if not np.isfinite(a[0]) and np.max(np.abs(np.subtract(x_end, x_start))) < _UNDERFLOW:
-        # a displacement whose squares underflow (a subnormal x3 at the goal): the zero control
-        coefficients, v1, a, k = steer_batch(np.asarray(x_end, float), np.asarray(x_end, float), eps,
-                                             window=window, frequency=frequency, k_sign=k_sign, branch=branch)
     design = {"v": [float(v1[0]), float((x_end[1] - x_start[1]) / eps)], "a": float(a[0]), "k": int(k[0]),
               "window": int(window), "branch": branch}
     return IntervalControl(coefficients[0], eps, design)

@@ -191,6 +191,16 @@ def test_windowed_steering_errors():
         windowed_steering(y, [0, 0, -5.0], 1.0, k_sign=-control.design["k"] if control.design["k"] else 1)
 
 
+@pytest.mark.parametrize("x3", [5e-324, -5e-324, -1e-320])
+@pytest.mark.parametrize("window", [0, 1, 4])
+@pytest.mark.parametrize("branch", ["+", "-", "min"])
+def test_windowed_steering_of_a_subnormal_displacement_has_real_amplitudes(x3, window, branch):
+    # alpha * delta underflowed to 0 for a subnormal D, so sign k was not flipped and the roots were complex
+    control = windowed_steering([0.0, 0.0, x3], np.zeros(3), 1.0, window=window, branch=branch)
+    assert np.isfinite(control.design["a"]) and abs(control.design["a"]) < 1e-150
+    assert np.all(np.isfinite(control.coefficients)) and np.max(np.abs(control.coefficients)) < 1e-150
+
+
 # -- differential drive ---------------------------------------------------
 
 def test_unicycle_velocities_match_the_coordinate_map():

@@ -150,11 +150,13 @@ def test_bad_parking_options():
         ParkingController().command(0.0, [np.nan, 0, 0])
 
 
-def test_a_subnormal_displacement_gets_the_zero_control():
-    """A predicted path can end a subnormal x3 away from the goal (squares underflow there): its
-    interval is the zero control, not NaN (the realistic disk's base-eps run hit it)."""
+def test_a_subnormal_displacement_gets_a_finite_negligible_control():
+    """A predicted path can end a subnormal x3 away from the goal (alpha delta underflows there): its
+    interval is a control of amplitude ~1e-162, not NaN (the realistic disk's base-eps run hit it; the
+    sign of k is now taken from the signs of alpha and delta, smooth_controls.steer_batch)."""
     from mjosc.unicycle.parking import windowed_control
 
-    control = windowed_control(np.array([0.0, 0.0, -5e-324]), np.zeros(3), 4, 1, None, "min")
-    assert control.design["a"] == 0.0 and control.design["v"] == [0.0, 0.0]
-    assert np.all(control.coefficients == 0.0)
+    for k_sign in (None, 1, -1):
+        control = windowed_control(np.array([0.0, 0.0, -5e-324]), np.zeros(3), 4, 1, k_sign, "min")
+        assert abs(control.design["a"]) < 1e-150 and np.max(np.abs(control.design["v"])) < 1e-150
+        assert np.all(np.isfinite(control.coefficients)) and np.max(np.abs(control.coefficients)) < 1e-150

@@ -33,7 +33,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize
 
-from mjosc.unicycle.coords import HeadingUnwrapper, brockett_to_pose, pose_to_brockett, to_goal_frame, wrap_angle
+from mjosc.unicycle.coords import (HeadingUnwrapper, brockett_to_pose, pose_to_brockett, pose_to_brockett_unchecked,
+                                   to_goal_frame, wrap_angle)
 from mjosc.theory.design import check_branch
 from mjosc.checks import positive_number
 from mjosc.errors import MjoscError
@@ -59,7 +60,7 @@ def time_to_tolerance(t, pose_error_position, pose_error_heading, tol_position=0
     wrapped), but inf instead of NaN when the last sample is outside: a cost
     for the planner.
     """
-    heading = np.abs(np.remainder(np.asarray(pose_error_heading, float) + np.pi, 2 * np.pi) - np.pi)
+    heading = np.abs(wrap_angle(np.asarray(pose_error_heading, float)))
     inside = tolerance.within_tolerance(pose_error_position, heading, tol_position, tol_heading)
     reached = tolerance.time_to_tolerance(np.asarray(t, float), inside)
     return math.inf if math.isnan(reached) else reached
@@ -339,10 +340,6 @@ def _build_plan(points, evaluator, start_pose, goal_pose, limits, margin, tol_po
     return plan
 
 
-#: Below this a displacement's square underflows to a subnormal or zero (the steering quadratic's terms).
-_UNDERFLOW = 1e-150
-
-
 def windowed_control(x_start, x_end, window, frequency, k_sign, branch, eps: float = 1.0) -> IntervalControl:
     """The interval control (eps) of one plan choice, unchecked (k_sign None = automatic)."""
     coefficients, v1, a, k = steer_batch(np.asarray(x_start, float), np.asarray(x_end, float), eps, window=window,
@@ -350,10 +347,6 @@ def windowed_control(x_start, x_end, window, frequency, k_sign, branch, eps: flo
     if not np.isfinite(a[0]):  # this sign of k has no real root from here: take the other
         coefficients, v1, a, k = steer_batch(np.asarray(x_start, float), np.asarray(x_end, float), eps,
                                              window=window, frequency=frequency, k_sign=None, branch=branch)
-    if not np.isfinite(a[0]) and np.max(np.abs(np.subtract(x_end, x_start))) < _UNDERFLOW:
-        # a displacement whose squares underflow (a subnormal x3 at the goal): the zero control
-        coefficients, v1, a, k = steer_batch(np.asarray(x_end, float), np.asarray(x_end, float), eps,
-                                             window=window, frequency=frequency, k_sign=k_sign, branch=branch)
     design = {"v": [float(v1[0]), float((x_end[1] - x_start[1]) / eps)], "a": float(a[0]), "k": int(k[0]),
               "window": int(window), "branch": branch}
     return IntervalControl(coefficients[0], eps, design)
@@ -527,11 +520,11 @@ class ParkingController:
         pose = np.asarray(pose, float)
         if pose.shape != (3,) or not np.all(np.isfinite(pose)) or not math.isfinite(t):
             raise MjoscError(f"command needs a finite time and pose (x, y, heading), got {t!r}, {pose.tolist()}")
-        pose = np.array([pose[0], pose[1], self._unwrap(pose[2])])
-        x = pose_to_brockett(pose, self.goal)
+        pose = np.array([pose[0], pose[1], self._unwrap(pose[2])])  # unwrapped every call: the stream is continuous
         if self.plan is None and self.eps is None:
             self.plan = plan_parking(pose, self.goal, self.limits, margin=self.margin, **self.plan_options)
         if t >= self._end - 1e-9:
+            x = pose_to_brockett_unchecked(pose, self.goal)
             if self._index < 0:
                 self._fill_tables()
             self._index += 1

@@ -11,7 +11,7 @@ from mjosc.errors import MjoscError
 from mjosc.theory.feedback import DEFAULT_BRANCH, OscillatingFeedback, check_mode
 from mjosc.theory.lyapunov import scaled
 from mjosc.theory.systems import brockett
-from mjosc.checks import positive_number, whole_number
+from mjosc.checks import choice, positive_number, whole_number
 from mjosc.theory.limits import check_margin
 from mjosc.unicycle.limits import DiffDriveLimits
 from mjosc.unicycle.parking import ParkingController
@@ -90,10 +90,7 @@ class OscillatingController(Controller):
         self.V = scaled(self.gamma)  # validates gamma
         self._feedback: OscillatingFeedback | None = None
         self._car = None
-        if limits not in LIMIT_MODES:
-            raise MjoscError(f"unknown limits {limits!r} for the oscillating controller; choose one of "
-                             f"{', '.join(LIMIT_MODES)}")
-        self.limits = limits
+        self.limits = choice(limits, LIMIT_MODES, "limits")
         self.margin = check_margin(margin)
         self.replan_distance = positive_number(replan_distance, "replan_distance")
         self.plan_intervals = whole_number(plan_intervals, "plan_intervals", minimum=1)

@@ -4,7 +4,7 @@ The names below load on first use, so the pure-numpy parts (``mjosc.physics.metr
 ``mjosc.physics.timing``) import without MuJoCo.
 """
 
-from mjosc._lazy import lazy_exports
+from mjosc._lazy import lazy_exports as _lazy_exports
 
 _LAZY = {
     "METRIC_KEYS": "mjosc.physics.metrics", "RunRecord": "mjosc.physics.record",
@@ -14,6 +14,6 @@ _LAZY = {
 }
 
 
-__getattr__, __dir__ = lazy_exports(__name__, _LAZY)
+__getattr__, __dir__ = _lazy_exports(__name__, _LAZY)
 
 __all__ = sorted(_LAZY)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import inspect
 
+from mjosc.checks import choice
 from mjosc.errors import MjoscError
 from mjosc.physics.robots.base import PRESETS, CommandQueue, Robot
 from mjosc.physics.robots.car import Car
@@ -42,10 +43,8 @@ def make_robot(name: str, *, preset: str = "ideal", **options) -> Robot:
     ``v_max``, ``w_max``, ``friction``, ``mass_scale``; ``chassis="free"|"planar"``
     for the diff drive and the car).
     """
-    if name not in ROBOTS:
-        raise MjoscError(f"unknown robot {name!r}; choose one of {', '.join(ROBOTS)}", parameters=("robot",))
-    if preset not in PRESETS:
-        raise MjoscError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}", parameters=("preset",))
+    choice(name, ROBOTS, "robot")
+    choice(preset, PRESETS, "preset")
     known = _option_names(ROBOTS[name])
     for option in options:
         if option not in known and option not in ROBOTS[name].fixed_options:  # those: the robot says why

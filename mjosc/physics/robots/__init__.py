@@ -43,7 +43,8 @@ def make_robot(name: str, *, preset: str = "ideal", **options) -> Robot:
     ``v_max``, ``w_max``, ``friction``, ``mass_scale``; ``chassis="free"|"planar"``
     for the diff drive and the car).
     """
-    choice(name, ROBOTS, "robot")
+    if name not in ROBOTS:
+        raise MjoscError(f"unknown robot {name!r}; choose one of {', '.join(ROBOTS)}", parameters=("robot",))
     choice(preset, PRESETS, "preset")
     known = _option_names(ROBOTS[name])
     for option in options:
